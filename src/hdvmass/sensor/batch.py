@@ -1,0 +1,356 @@
+"""The virtual load sensor over a whole log at once (vectorised): RLS, supervised RLS, learned.
+
+Every function takes a checked log (:func:`hdvmass.sensor.log_check.check_log`)
+and returns an :class:`EstimateTrace`, one value per log sample:
+``mass_kg``, ``mass_std_kg`` and ``reliable``.
+
+Time convention, shared with the streaming estimators: the value at sample k
+uses the data up to sample k - h, h being half the derivative window of the
+regressors (0.25 s at 100 Hz), because the derivative at a sample needs h
+samples after it. The first and last h samples of a log therefore never
+enter the RLS. With that convention :class:`hdvmass.sensor.streaming.RlsStream`
+reproduces :func:`rls_trace` sample by sample (a test holds them to 1e-9).
+
+The library does the work: :func:`hdvmass.estimation.regressors.compute_regressors`
+(eq. 4.1), :class:`hdvmass.dataprep.prepare.Criteria` (thesis 4.3),
+:func:`hdvmass.estimation.rls.run` (every variant),
+:func:`hdvmass.estimation.supervised.supervised_estimate` (figure 4.1),
+:func:`hdvmass.learning.train.predict` and
+:func:`hdvmass.learning.estimator_data.predict_mass_kg`; the resampling to a
+network's rate is :mod:`hdvmass.dataprep.resample` (anti-aliased, zero phase).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from scipy.signal import lfilter
+
+from hdvmass.dataprep.resample import resample_continuous, resample_discrete
+from hdvmass.errors import ConfigError, DataError
+from hdvmass.estimation import rls
+from hdvmass.estimation.labelling import excitation_features
+from hdvmass.estimation.regressors import REQUIRED as RLS_REQUIRED
+from hdvmass.estimation.regressors import compute_regressors
+from hdvmass.estimation.supervised import supervised_estimate
+from hdvmass.learning.checkpoint import Checkpoint
+from hdvmass.physics.vehicle import VehicleParams
+from hdvmass.sensor.config import RlsSensorConfig
+from hdvmass.sensor.log_check import CheckedLog
+
+__all__ = ["EstimateTrace", "LearnedSettings", "RlsCore", "SupervisorSettings", "learned_trace",
+           "rls_core", "rls_required", "rls_trace", "supervised_trace"]
+
+
+@dataclass(frozen=True)
+class EstimateTrace:
+    """Per-sample output of the virtual sensor, shaped (T,)."""
+
+    method: str
+    t_s: np.ndarray
+    mass_kg: np.ndarray
+    mass_std_kg: np.ndarray
+    reliable: np.ndarray
+    info: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        for name in ("mass_kg", "mass_std_kg"):
+            v = getattr(self, name)
+            if not np.all(np.isfinite(v)):
+                # a NaN reaching here is a bug, never an answer
+                raise DataError(f"{self.method}: {name} is not finite at sample {int(np.argmax(~np.isfinite(v)))}")
+
+    def summary(self) -> dict[str, Any]:
+        return {
+            "method": self.method,
+            "n_samples": int(self.t_s.size),
+            "duration_s": float(self.t_s[-1] - self.t_s[0]) if self.t_s.size else 0.0,
+            "final_mass_kg": float(self.mass_kg[-1]),
+            "final_mass_std_kg": float(self.mass_std_kg[-1]),
+            "final_reliable": bool(self.reliable[-1]),
+            "reliable_share": float(np.mean(self.reliable)),
+            **{k: v for k, v in self.info.items() if isinstance(v, (int, float, str, bool))},
+        }
+
+    def table(self) -> pd.DataFrame:
+        return pd.DataFrame({"t_s": self.t_s, "mass_kg": self.mass_kg, "mass_std_kg": self.mass_std_kg,
+                             "reliable": self.reliable})
+
+
+def _delay(x: np.ndarray, h: int, first: Any) -> np.ndarray:
+    """x shifted h samples later, ``first`` before: the causal view of a centred-window quantity."""
+    if h == 0:
+        return x.copy()
+    out = np.empty_like(x)
+    out[:h] = first
+    out[h:] = x[: x.size - h]
+    return out
+
+
+def rls_required(config: RlsSensorConfig) -> list[str]:
+    """Columns the RLS needs (the regressors' and the thesis selection's)."""
+    cols = list(RLS_REQUIRED)
+    if config.regressors.accel_source == "accelerometer":
+        cols.append("accel_mps2")
+    return cols
+
+
+@dataclass(frozen=True)
+class RlsCore:
+    """RLS quantities at each regressor sample j (not yet delayed), shaped (T,)."""
+
+    mass_kg: np.ndarray
+    std_kg: np.ndarray
+    std_stat_kg: np.ndarray
+    reliable: np.ndarray
+    used: np.ndarray        # the sample entered the RLS (selection criteria, valid, interior, not masked)
+    phi_n: np.ndarray       # phi of the used samples, 0 elsewhere
+    half_window: int
+    prior_mass_kg: float
+    prior_std_kg: float
+
+
+def rls_core(log: CheckedLog, vehicle: VehicleParams, config: RlsSensorConfig = RlsSensorConfig()) -> RlsCore:
+    rate = log.rate_hz
+    sig = log.wide()
+    reg = compute_regressors(sig, vehicle, rate, config.regressors)
+    n = log.n_samples
+    h = config.half_window(rate)
+    interior = np.zeros(n, dtype=bool)
+    interior[h: n - h] = True
+    # a filled (masked) sample spoils every derivative window it lies in
+    poisoned = np.convolve(log.masked.astype(float), np.ones(2 * h + 1), mode="same") > 0
+    crit_cols = {c: log.signals[c] for c in ("speed_mps", "gear", "clutch_engaged", "brake_pct") if c in log.signals}
+    crit = config.criteria_for(vehicle).mask(pd.DataFrame(crit_cols))
+    use = crit & reg.valid[0] & interior & ~poisoned
+    r_cfg = config.rls(rate)
+    if isinstance(r_cfg, rls.VahidiConfig):
+        # y is the kinematic acceleration; rolling resistance and grade are the second parameter
+        phi, y = rls.vahidi_regressor(reg.phi_n, reg.accel_mps2)
+        phi = np.where(use[None, :, None], phi, 0.0)
+        y = np.where(use[None], y, 0.0)
+        res = rls.run(r_cfg, phi, y)
+        theta = res.theta_hat[0]                       # (T, 2)
+        p1 = res.p_cov[0, :, 0, 0]
+        th_prev = np.vstack([np.asarray(r_cfg.theta0)[None], theta[:-1]])
+        e = y[0] - phi[0, :, 0] * th_prev[:, 0] - phi[0, :, 1] * th_prev[:, 1]
+    else:
+        phi = np.where(use[None], reg.phi_n, 0.0)
+        y = np.where(use[None], reg.y_mps2, 0.0)
+        res = rls.run(r_cfg, phi, y)
+        theta = res.theta_hat[0]
+        p1 = res.p_cov[0]
+        th_prev = np.r_[r_cfg.theta0[0], theta[:-1]]
+        e = y[0] - phi[0] * th_prev
+    e = np.where(use, e, 0.0)
+    lam = config.residual_forgetting(rate)
+    # exponentially weighted residual variance of the used samples: s_k = lam s_{k-1} + e_k^2
+    s_res = lfilter([1.0], [1.0, -lam], e * e)
+    n_res = lfilter([1.0], [1.0, -lam], use.astype(float))
+    held = np.zeros(n, dtype=bool)
+    if isinstance(r_cfg, rls.SlidingWindowConfig):
+        r = r_cfg.regularisation[0][0]
+        held = ~(1.0 - r * p1 >= r_cfg.min_data_weight)
+    upd = use & ~held
+    mass = np.asarray(res.mass_kg[0], dtype=float)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        var_th = np.where(upd, s_res / np.where(n_res > 0, n_res, 1.0) * p1 * config.correlation_samples(rate), 0.0)
+    stat_now = mass * mass * np.sqrt(var_th)
+    # the uncertainty follows the estimate: held with it where the estimate holds
+    stat = supervised_estimate(stat_now[None], upd[None], -1.0)[0]
+    seen = np.maximum.accumulate(upd)
+    prior_std = config.prior_std(vehicle)
+    gain = config.gain_std(vehicle)
+    std = np.where(seen, np.sqrt(stat * stat + (mass * gain) ** 2), prior_std)
+    stat = np.where(seen, stat, prior_std)
+    reliable = seen & (2.0 * stat <= config.reliable_pct / 100.0 * mass)
+    prior_mass = float(1.0 / np.clip(r_cfg.theta0[0], r_cfg.mass_range.theta_min_per_kg,
+                                     r_cfg.mass_range.theta_max_per_kg))
+    return RlsCore(mass, std, stat, reliable, use, np.where(use, reg.phi_n[0], 0.0), h, prior_mass, prior_std)
+
+
+def rls_trace(log: CheckedLog, vehicle: VehicleParams, config: RlsSensorConfig = RlsSensorConfig()) -> EstimateTrace:
+    """The RLS virtual sensor over ``log`` (method ``rls``)."""
+    c = rls_core(log, vehicle, config)
+    h = c.half_window
+    return EstimateTrace(
+        "rls", log.t_s, _delay(c.mass_kg, h, c.prior_mass_kg), _delay(c.std_kg, h, c.prior_std_kg),
+        _delay(c.reliable, h, False),
+        info={"variant": config.variant, "used_share": float(c.used.mean()), "masked_samples": int(log.masked.sum()),
+              "rate_hz": log.rate_hz, "delay_s": h / log.rate_hz,
+              "final_mass_std_stat_kg": float(_delay(c.std_stat_kg, h, c.prior_std_kg)[-1])})
+
+
+@dataclass(frozen=True)
+class SupervisorSettings:
+    """How a supervisor checkpoint is run: its rate, decision threshold and sequence length (thesis 4.2)."""
+
+    rate_hz: float
+    threshold: float
+    sequence_s: float = 120.0
+    start_mass_kg: float | None = None  # None: mid-way between the vehicle's unladen and maximum mass
+
+    @classmethod
+    def from_checkpoint(cls, ckpt: Checkpoint, sequence_s: float = 120.0) -> SupervisorSettings:
+        try:
+            return cls(float(ckpt.extra["rate_hz"]), float(ckpt.extra["threshold"]), sequence_s)
+        except (KeyError, TypeError, ValueError):
+            raise DataError("supervisor checkpoint: extra.rate_hz and extra.threshold are required (written by "
+                            f"the train_supervisor stage); it has {sorted(ckpt.extra)}") from None
+
+
+def _to_rate(idx_rate_hz: float, n: int, rate_hz: float, n_out: int) -> np.ndarray:
+    """For each of n samples at rate_hz, the index of the sample at idx_rate_hz in force."""
+    return np.minimum((np.arange(n) * idx_rate_hz / rate_hz + 1e-9).astype(np.int64), n_out - 1)
+
+
+def supervisor_inputs(log: CheckedLog, core: RlsCore, features: tuple[str, ...], window_s: float) -> np.ndarray:
+    """(T, F) supervisor inputs at the log rate: signals, the RLS mass, excitation features."""
+    cols = {}
+    extra = None
+    for f in features:
+        if f == "mass_hat_kg":
+            cols[f] = core.mass_kg
+        elif f in ("excitation_db", "mass_hat_rate_pct_per_s"):
+            if extra is None:
+                extra = excitation_features(core.phi_n[None], core.mass_kg[None], log.rate_hz, window_s)
+            cols[f] = extra[f][0]
+        elif f in log.signals:
+            cols[f] = log.signals[f].astype(float)
+        else:
+            raise DataError(f"{log.name}: the supervisor needs column '{f}', which the log lacks "
+                            f"(its inputs are {list(features)})")
+    return np.stack([cols[f] for f in features], axis=-1)
+
+
+def supervised_trace(log: CheckedLog, vehicle: VehicleParams, supervisor: Checkpoint,
+                     settings: SupervisorSettings, config: RlsSensorConfig = RlsSensorConfig()) -> EstimateTrace:
+    """Supervised RLS (thesis figure 4.1): the RLS estimate while the supervisor says reliable, held otherwise."""
+    from hdvmass.learning.train import predict
+
+    if supervisor.kind != "supervisor" or supervisor.input_normaliser is None:
+        raise ConfigError("supervised-rls: expected a supervisor checkpoint with its input normalisation")
+    core = rls_core(log, vehicle, config)
+    x = supervisor_inputs(log, core, supervisor.feature_names, config.window_s)
+    xr = resample_continuous(x.T, log.rate_hz, settings.rate_hz).T.astype(np.float32)
+    # the network runs on sequences of the length it was trained on, one after the other from a zero state
+    length = max(1, int(round(settings.sequence_s * settings.rate_hz)))
+    n_seq = int(math.ceil(xr.shape[0] / length))
+    padded = np.pad(xr, ((0, n_seq * length - xr.shape[0]), (0, 0)), mode="edge")
+    proba = predict(supervisor.model, supervisor.input_normaliser.transform(padded.reshape(n_seq, length, -1)))
+    proba = proba.reshape(-1)[: xr.shape[0]]
+    flag = (proba >= settings.threshold)[_to_rate(settings.rate_hz, log.n_samples, log.rate_hz, xr.shape[0])]
+    reliable = flag & core.used
+    start = settings.start_mass_kg
+    if start is None:
+        start = 0.5 * (vehicle.body.mass_unladen_kg + vehicle.body.mass_max_kg)
+    m = supervised_estimate(core.mass_kg[None], reliable[None], start)[0]
+    s = supervised_estimate(core.std_kg[None], reliable[None], core.prior_std_kg)[0]
+    h = core.half_window
+    seen = np.maximum.accumulate(reliable)
+    return EstimateTrace(
+        "supervised-rls", log.t_s, _delay(m, h, start), _delay(s, h, core.prior_std_kg), _delay(seen, h, False),
+        info={"variant": config.variant, "updating_share": float(_delay(reliable, h, False).mean()),
+              "flag_share": float(flag.mean()), "used_share": float(core.used.mean()),
+              "masked_samples": int(log.masked.sum()), "rate_hz": log.rate_hz,
+              "supervisor_rate_hz": settings.rate_hz, "threshold": settings.threshold})
+
+
+@dataclass(frozen=True)
+class LearnedSettings:
+    """How a seq-to-one estimator runs on a log.
+
+    n_steps, rate_hz: the training window (from the checkpoint).
+    hop_s: a new window ends every hop_s (default 1 s).
+    accel_min_mps2: a window counts as excited ("reliable") when it lies
+        inside the selection criteria and the speed rises by at least this
+        much per second over it: the thesis finds the networks accurate only
+        under acceleration (T1-T4) and not at constant speed or coasting (T5-T6).
+    rel_std: std / mass of one window's estimate (from the validation MAPE:
+        for Gaussian errors, std = sqrt(pi / 2) x mean |error|).
+    """
+
+    n_steps: int
+    rate_hz: float
+    rel_std: float
+    hop_s: float = 1.0
+    accel_min_mps2: float = 0.05
+
+    @classmethod
+    def from_checkpoint(cls, ckpt: Checkpoint, hop_s: float = 1.0, accel_min_mps2: float = 0.05) -> LearnedSettings:
+        metrics = ckpt.extra.get("metrics", {}) if isinstance(ckpt.extra, dict) else {}
+        spec = ckpt.extra.get("spec", {}) if isinstance(ckpt.extra, dict) else {}
+        try:
+            n_steps = int(metrics["n_steps"])
+            rate = float(metrics.get("rate_hz", spec.get("rate_hz")))
+        except (KeyError, TypeError, ValueError):
+            raise DataError("estimator checkpoint: extra.metrics.n_steps and rate_hz are required (written by "
+                            "the train_estimator stage)") from None
+        mape = metrics.get("val_mape_pct")
+        rel = math.sqrt(math.pi / 2.0) * float(mape) / 100.0 if mape is not None else 0.05
+        return cls(n_steps, rate, rel, hop_s, accel_min_mps2)
+
+
+def learned_trace(log: CheckedLog, vehicle: VehicleParams, estimator: Checkpoint, settings: LearnedSettings,
+                  config: RlsSensorConfig = RlsSensorConfig()) -> EstimateTrace:
+    """A seq-to-one LSTM/GRU estimator on rolling windows of its training length (method ``lstm``).
+
+    The network was trained on windows of n_steps from a zero state, so it is
+    run exactly so: on the window of the last n_steps samples, from a zero
+    state, every hop (carrying the state across windows would feed it
+    sequences longer than any it saw). The estimate is the mean of the
+    reliable windows' outputs so far (the latest window's before the first).
+    """
+    from hdvmass.learning.estimator_data import predict_mass_kg
+
+    if estimator.kind != "estimator" or estimator.label_normaliser is None:
+        raise ConfigError("lstm: expected an estimator checkpoint with its label normalisation")
+    missing = [f for f in estimator.feature_names if f not in log.signals]
+    if missing:
+        raise DataError(f"{log.name}: missing column(s) {missing}; the network's inputs are "
+                        f"{list(estimator.feature_names)}")
+    rate_m = settings.rate_hz
+    x = np.stack([log.signals[f].astype(float) for f in estimator.feature_names], axis=0)
+    xr = resample_continuous(x, log.rate_hz, rate_m).T.astype(np.float32)   # (N, F)
+    n_m = xr.shape[0]
+    crit_cols = {c: resample_discrete(log.signals[c], log.rate_hz, rate_m)[:n_m] for c in
+                 ("gear", "clutch_engaged", "brake_pct") if c in log.signals}
+    speed = resample_continuous(log.signals["speed_mps"], log.rate_hz, rate_m)[:n_m]
+    crit_cols["speed_mps"] = speed
+    masked = resample_discrete(log.masked, log.rate_hz, rate_m)[:n_m]
+    ok = config.criteria_for(vehicle).mask(pd.DataFrame(crit_cols)) & ~masked
+    n_steps = settings.n_steps
+    hop = max(1, int(round(settings.hop_s * rate_m)))
+    start_mass = float(np.mean([estimator.label_normaliser.x_min[0], estimator.label_normaliser.x_max[0]]))
+    t_m = log.t_s[0] + np.arange(n_m) / rate_m
+    if n_m < n_steps:
+        raise DataError(f"{log.name}: {log.t_s[-1] - log.t_s[0]:.1f} s is shorter than the network's "
+                        f"{n_steps / rate_m:g} s window")
+    ends = np.arange(n_steps - 1, n_m, hop)
+    windows = np.lib.stride_tricks.sliding_window_view(xr, (n_steps, xr.shape[1]))[:, 0][ends - n_steps + 1]
+    m_win = predict_mass_kg(estimator, windows)
+    # window reliability: inside the criteria throughout, and accelerating
+    ok_c = np.r_[0, np.cumsum(~ok)]
+    inside = (ok_c[ends + 1] - ok_c[ends - n_steps + 1]) == 0
+    accel = (speed[ends] - speed[ends - n_steps + 1]) / ((n_steps - 1) / rate_m)
+    rel_win = inside & (accel >= settings.accel_min_mps2)
+    csum = np.cumsum(np.where(rel_win, m_win, 0.0))
+    ccount = np.cumsum(rel_win)
+    est_win = np.where(ccount > 0, csum / np.maximum(ccount, 1), m_win)
+    seen_win = ccount > 0
+    # each log sample shows the latest window that had ended by then
+    k = np.searchsorted(t_m[ends], log.t_s + 1e-9, side="right") - 1
+    before = k < 0
+    kk = np.maximum(k, 0)
+    mass = np.where(before, start_mass, est_win[kk])
+    std = mass * settings.rel_std
+    reliable = ~before & seen_win[kk]
+    return EstimateTrace(
+        "lstm", log.t_s, mass, std, reliable,
+        info={"network_rate_hz": rate_m, "window_s": n_steps / rate_m, "n_windows": int(ends.size),
+              "reliable_windows": int(rel_win.sum()), "rel_std": settings.rel_std, "rate_hz": log.rate_hz,
+              "masked_samples": int(log.masked.sum())})

@@ -1,0 +1,209 @@
+"""Typed configuration of the virtual load sensor's model-based estimators.
+
+The RLS numbers default to the thesis profile (``params.yaml`` ``rls``:
+sliding window of 2 min, R = 1e6 N^2, theta0 = 1e-4 1/kg) and the
+selection criteria to thesis 4.3 (top gear, 60-95 km/h, clutch closed, no
+braking). The RLS config itself is built by
+:func:`hdvmass.estimation.labelling.rls_config`, so the sensor and the
+``rls_label`` stage cannot drift apart.
+
+Uncertainty (what ``mass_std_kg`` means; measured in
+``benchmarks/bench_estimate_accuracy.py``)::
+
+    Var(theta) = sigma^2 P c                 sigma^2: residual variance, estimated online
+                                             P: the RLS covariance of theta = 1/m
+                                             c: samples per independent residual
+    std_stat   = m^2 sqrt(Var(theta))        (dm/dtheta = -m^2)
+    std        = sqrt(std_stat^2 + (g m)^2)  g: torque gain error std of the vehicle
+
+sigma^2 is the exponentially weighted mean of the a-priori errors
+y - phi theta_{k-1} over used samples, with the memory of the RLS window.
+The residuals are not white: the Savitzky-Golay derivative in y spreads one
+sample's noise over its whole window, so c defaults to the derivative
+window in samples. No residual sees the ECU's torque gain error (it scales
+phi and the estimate together), so its std, documented per vehicle
+(``sensors.torque_gain_error_std``), is added as a floor.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from hdvmass.dataprep.prepare import Criteria
+from hdvmass.errors import ConfigError
+from hdvmass.estimation import rls
+from hdvmass.estimation.labelling import VARIANTS, rls_config
+from hdvmass.estimation.regressors import RADPS_PER_RPM, RegressorConfig
+from hdvmass.physics.vehicle import G_MPS2, VehicleParams
+from hdvmass.sensor import rls_kernel as K
+
+__all__ = ["RlsSensorConfig", "derivative_window_samples", "default_criteria"]
+
+
+def derivative_window_samples(config: RegressorConfig, rate_hz: float) -> int:
+    """The Savitzky-Golay window of :func:`hdvmass.estimation.regressors.smooth_derivative`, in samples."""
+    # same rule as smooth_derivative: odd, longer than the order
+    return max(config.derivative_polyorder + 2, int(round(config.derivative_window_s * rate_hz)) | 1)
+
+
+def default_criteria(vehicle: VehicleParams) -> Criteria:
+    """Thesis 4.3 selection for ``vehicle``: its top gear, 60 km/h up to its top speed, clutch closed, no braking."""
+    top = float(vehicle.body.top_speed_kph)
+    return Criteria(gear=vehicle.driveline.n_gears, speed_band_kph=(min(60.0, 0.6 * top), top))
+
+
+@dataclass(frozen=True)
+class RlsSensorConfig:
+    """What the RLS virtual sensor runs; ``None`` fields take the vehicle's or the window's value.
+
+    variant: one of sliding_window, constant_forgetting, exponential_resetting, vahidi.
+    residual_memory_s: memory of the residual variance estimate (None: window_s).
+    residual_correlation_samples: c above (None: the derivative window in samples).
+    torque_gain_std: g above (None: ``vehicle.sensors.torque_gain_error_std``).
+    reliable_pct: ``reliable`` when 2 std_stat / m <= reliable_pct / 100.
+    prior_std_kg: std before any usable sample (None: a quarter of the vehicle's
+        unladen-to-maximum mass span).
+    """
+
+    variant: str = "sliding_window"
+    window_s: float = 120.0
+    regularisation: float = 1.0e6
+    theta0_per_kg: float = 1.0e-4
+    forgetting: float = 0.9999
+    forgetting_grade: float = 0.999
+    regressors: RegressorConfig = field(default_factory=RegressorConfig)
+    criteria: Criteria | None = None
+    residual_memory_s: float | None = None
+    residual_correlation_samples: float | None = None
+    torque_gain_std: float | None = None
+    reliable_pct: float = 3.0
+    prior_std_kg: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.variant not in VARIANTS:
+            raise ConfigError(f"rls variant = {self.variant!r}: expected one of {list(VARIANTS)}")
+        for name in ("window_s", "regularisation", "theta0_per_kg", "reliable_pct"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
+                raise ConfigError(f"RlsSensorConfig.{name} = {v!r}: expected a number > 0")
+        for name in ("residual_memory_s", "residual_correlation_samples", "prior_std_kg"):
+            v = getattr(self, name)
+            if v is not None and (not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0):
+                raise ConfigError(f"RlsSensorConfig.{name} = {v!r}: expected None or a number > 0")
+        g = self.torque_gain_std
+        if g is not None and (not isinstance(g, (int, float)) or not 0 <= g < 0.5):
+            raise ConfigError(f"RlsSensorConfig.torque_gain_std = {g!r}: expected None or 0 <= g < 0.5")
+
+    @classmethod
+    def from_params(cls, rls_params: dict[str, Any], **overrides: Any) -> RlsSensorConfig:
+        """From a ``params.yaml`` ``rls`` block (unknown keys of that block are ignored)."""
+        from hdvmass.estimation.labelling import regressor_config
+
+        kw: dict[str, Any] = {k: rls_params[k] for k in ("variant", "window_s", "regularisation", "forgetting",
+                                                         "forgetting_grade") if k in rls_params}
+        if "theta0_per_kg" in rls_params:
+            kw["theta0_per_kg"] = rls_params["theta0_per_kg"]
+        kw["regressors"] = regressor_config(rls_params)
+        kw.update(overrides)
+        return cls(**kw)
+
+    def rls_params(self) -> dict[str, Any]:
+        """The ``rls`` block :func:`hdvmass.estimation.labelling.rls_config` reads."""
+        return {"variant": self.variant, "window_s": self.window_s, "regularisation": self.regularisation,
+                "theta0_per_kg": self.theta0_per_kg, "forgetting": self.forgetting,
+                "forgetting_grade": self.forgetting_grade}
+
+    def rls(self, rate_hz: float) -> Any:
+        return rls_config(self.rls_params(), rate_hz, self.variant)
+
+    def criteria_for(self, vehicle: VehicleParams) -> Criteria:
+        return self.criteria if self.criteria is not None else default_criteria(vehicle)
+
+    def half_window(self, rate_hz: float) -> int:
+        return derivative_window_samples(self.regressors, rate_hz) // 2
+
+    def residual_forgetting(self, rate_hz: float) -> float:
+        memory_s = self.residual_memory_s if self.residual_memory_s is not None else self.window_s
+        return 1.0 - 1.0 / max(memory_s * rate_hz, 1.0)
+
+    def correlation_samples(self, rate_hz: float) -> float:
+        if self.residual_correlation_samples is not None:
+            return float(self.residual_correlation_samples)
+        return float(derivative_window_samples(self.regressors, rate_hz))
+
+    def gain_std(self, vehicle: VehicleParams) -> float:
+        return float(vehicle.sensors.torque_gain_error_std if self.torque_gain_std is None else self.torque_gain_std)
+
+    def prior_std(self, vehicle: VehicleParams) -> float:
+        if self.prior_std_kg is not None:
+            return float(self.prior_std_kg)
+        return 0.25 * float(vehicle.body.mass_max_kg - vehicle.body.mass_unladen_kg)
+
+    # -- the compiled kernel's constants ------------------------------------
+    def kernel_arrays(self, vehicle: VehicleParams, rate_hz: float, has_clutch: bool,
+                      has_brake: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(cfg (N_CFG,), per-gear table (n_gears, 3), derivative coefficients (L,)) for rls_kernel.step."""
+        from scipy.signal import savgol_coeffs
+
+        cfg = np.zeros(K.N_CFG)
+        r_cfg = self.rls(rate_hz)
+        variant = {"sliding_window": K.SLIDING_WINDOW, "constant_forgetting": K.CONSTANT_FORGETTING,
+                   "exponential_resetting": K.EXPONENTIAL_RESETTING, "vahidi": K.VAHIDI}[self.variant]
+        cfg[K.C_VARIANT] = variant
+        window = derivative_window_samples(self.regressors, rate_hz)
+        cfg[K.C_H] = window // 2
+        if isinstance(r_cfg, rls.VahidiConfig):
+            cfg[K.C_R], cfg[K.C_R2] = r_cfg.regularisation
+            cfg[K.C_TH0], cfg[K.C_TH20] = r_cfg.theta0
+            cfg[K.C_LAM], cfg[K.C_LAM2] = r_cfg.forgetting_mass, r_cfg.forgetting_grade
+            cfg[K.C_PMAX], cfg[K.C_PMAX2] = r_cfg.p_max_vector
+        else:
+            cfg[K.C_R] = r_cfg.regularisation[0][0]
+            cfg[K.C_TH0] = r_cfg.theta0[0]
+            cfg[K.C_R2] = 1.0
+        if isinstance(r_cfg, rls.SlidingWindowConfig):
+            cfg[K.C_NW] = r_cfg.window_samples
+            cfg[K.C_W] = r_cfg.min_data_weight
+        if isinstance(r_cfg, rls.ConstantForgettingConfig):
+            cfg[K.C_LAM] = r_cfg.forgetting
+            cfg[K.C_PMAX] = r_cfg.trace_max
+        if isinstance(r_cfg, rls.ExponentialResettingConfig):
+            cfg[K.C_LAM] = r_cfg.forgetting
+            cfg[K.C_RESET] = (1.0 - r_cfg.forgetting) * r_cfg.regularisation_inf[0][0]
+        cfg[K.C_THMIN] = r_cfg.mass_range.theta_min_per_kg
+        cfg[K.C_THMAX] = r_cfg.mass_range.theta_max_per_kg
+        cfg[K.C_LAMRES] = self.residual_forgetting(rate_hz)
+        cfg[K.C_CORR] = self.correlation_samples(rate_hz)
+        cfg[K.C_GAIN] = self.gain_std(vehicle)
+        cfg[K.C_PRIOR_STD] = self.prior_std(vehicle)
+        cfg[K.C_REL] = self.reliable_pct / 100.0
+        b = vehicle.body
+        cfg[K.C_KAERO] = 0.5 * b.air_density_kgpm3 * b.drag_coef * b.frontal_area_m2
+        cfg[K.C_MUG] = vehicle.tyres.rolling_coef * G_MPS2
+        cfg[K.C_R_WHEEL] = vehicle.tyres.wheel_radius_m
+        cfg[K.C_EFF] = float(self.regressors.driveline_efficiency)
+        cfg[K.C_ACC_SRC] = float(self.regressors.accel_source == "accelerometer")
+        cfg[K.C_USE_WIND] = float(self.regressors.use_wind)
+        cfg[K.C_HAS_CLUTCH] = float(has_clutch)
+        cfg[K.C_HAS_BRAKE] = float(has_brake)
+        crit = self.criteria_for(vehicle)
+        cfg[K.C_CRIT_GEAR] = -1.0 if crit.gear is None else float(crit.gear)
+        cfg[K.C_V_LO], cfg[K.C_V_HI] = crit.speed_band_kph
+        cfg[K.C_CRIT_CLUTCH] = float(crit.clutch_engaged)
+        cfg[K.C_CRIT_BRAKE] = float(crit.no_braking)
+        n_gears = vehicle.driveline.n_gears
+        cfg[K.C_N_GEARS] = n_gears
+        gears = np.arange(1, n_gears + 1)
+        d = vehicle.driveline
+        tab = np.stack([vehicle.total_ratio(gears), vehicle.equivalent_inertia_kgm2(gears),
+                        np.asarray(d.gear_efficiencies) * d.final_drive_efficiency], axis=1).astype(float)
+        # coefficients for a dot product with x[j - h .. j + h], in time order
+        coef = savgol_coeffs(window, self.regressors.derivative_polyorder, deriv=1, delta=1.0 / rate_hz, use="dot")
+        return cfg, np.ascontiguousarray(tab), np.ascontiguousarray(coef, dtype=float)
+
+
+OMEGA_PER_RPM = RADPS_PER_RPM

@@ -1,0 +1,219 @@
+"""A log as the virtual sensor takes it: checked, short gaps masked, one run as 1-D arrays.
+
+Pure: takes a DataFrame (read by :mod:`hdvmass.io.estimate`) and the vehicle.
+Every refusal is a :class:`~hdvmass.errors.DataError` naming the column, the
+row (0-based position in the table as read) and what was expected:
+
+* empty table, missing required column, non-numeric values, several runs
+  (``scenario_id``) in one log;
+* time stamps: NaN, going back, repeated (``hdvmass.dataprep.validate``),
+  gaps longer than 1.5 sample periods, or a rate outside 1..1000 Hz;
+* NaN/inf runs longer than ``max_gap_s`` (default 0.2 s) in a used column;
+* implausible values for the unit in the name, judged against the vehicle:
+  speed above 1.5 x its top speed (km/h logged as m/s), engine speed that
+  does not match wheel speed through the gear ratios (rad/s logged as rpm,
+  or another vehicle), torque above 1.5 x its peak, a gear it does not
+  have, |acceleration| > 15 m/s^2, |grade| > 0.35 rad (% or degrees logged
+  as rad), pedals outside 0..100 %, a clutch flag other than 0/1.
+
+Masking (documented, not silent): NaN runs up to ``max_gap_s`` are filled
+(linear in time for continuous signals, the previous value for gear and
+clutch) and flagged in ``masked``; the estimators never use a masked sample
+nor any sample whose derivative window touches one, and the count is
+reported in the summary.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from hdvmass.dataprep.validate import validate_log
+from hdvmass.errors import DataError
+from hdvmass.physics.vehicle import VehicleParams
+
+__all__ = ["CheckedLog", "OPTIONAL", "check_log"]
+
+# columns an estimator uses when present (DESIGN section 4)
+OPTIONAL = ("clutch_engaged", "brake_pct", "grade_rad", "accel_mps2", "wind_mps", "pedal_pct", "elevation_m")
+DISCRETE = ("gear", "clutch_engaged")
+RATE_MIN_HZ, RATE_MAX_HZ = 1.0, 1000.0
+
+
+@dataclass(frozen=True)
+class CheckedLog:
+    signals: dict[str, np.ndarray]  # column -> (T,) float64 (gear: int64), gaps filled
+    t_s: np.ndarray                 # (T,)
+    rate_hz: float
+    masked: np.ndarray              # (T,) bool: filled samples the estimators must not use
+    name: str
+
+    @property
+    def n_samples(self) -> int:
+        return int(self.t_s.size)
+
+    def wide(self) -> dict[str, np.ndarray]:
+        """The signals as (1, T) arrays, the layout of the estimation library."""
+        return {c: v[None, :] for c, v in self.signals.items()}
+
+
+def _numeric(df: pd.DataFrame, col: str, name: str) -> np.ndarray:
+    s = df[col]
+    if s.dtype == bool:
+        return s.to_numpy(dtype=float)
+    if s.dtype.kind in "iuf":
+        return s.to_numpy(dtype=float)
+    conv = pd.to_numeric(s, errors="coerce")
+    bad = conv.isna().to_numpy() & s.notna().to_numpy()
+    if s.dtype == object:
+        # "true"/"false" from a CSV's clutch column
+        low = s.astype(str).str.strip().str.lower()
+        boolish = low.isin(["true", "false"]).to_numpy()
+        conv = conv.where(~boolish, (low == "true").astype(float))
+        bad &= ~boolish
+    if bad.any():
+        row = int(np.argmax(bad))
+        raise DataError(f"{name}: column '{col}' holds {s.iloc[row]!r} at row {row}: expected a number")
+    return conv.to_numpy(dtype=float)
+
+
+def _fill_gaps(x: np.ndarray, col: str, t: np.ndarray, max_gap: int, name: str,
+               discrete: bool) -> tuple[np.ndarray, np.ndarray]:
+    bad = ~np.isfinite(x)
+    if not bad.any():
+        return x, bad
+    if bad.all():
+        raise DataError(f"{name}: column '{col}' has no finite value ({x.size} rows)")
+    # runs of bad samples
+    edges = np.diff(np.r_[0, bad.astype(np.int8), 0])
+    starts, ends = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+    lengths = ends - starts
+    worst = int(np.argmax(lengths))
+    if lengths[worst] > max_gap:
+        raise DataError(f"{name}: column '{col}' is {x[starts[worst]]} for {lengths[worst]} rows from row "
+                        f"{starts[worst]} (t = {t[starts[worst]]:g} s): gaps up to {max_gap} rows are masked, "
+                        "longer ones refused")
+    good = ~bad
+    if discrete:
+        # the value in force: the previous good sample (the next one at the start)
+        idx = np.where(good, np.arange(x.size), 0)
+        np.maximum.accumulate(idx, out=idx)
+        first = int(np.argmax(good))
+        idx[: first] = first
+        filled = x[idx]
+    else:
+        filled = np.interp(t, t[good], x[good])
+    return filled, bad
+
+
+def _plausible(sig: dict[str, np.ndarray], vehicle: VehicleParams, name: str) -> None:
+    def refuse(col: str, mask: np.ndarray, expected: str) -> None:
+        if mask.any():
+            row = int(np.argmax(mask))
+            raise DataError(f"{name}: column '{col}' = {sig[col][row]:g} at row {row} ({int(mask.sum())} rows "
+                            f"like it): {expected}")
+
+    top_mps = vehicle.body.top_speed_kph / 3.6
+    v = sig["speed_mps"] if "speed_mps" in sig else None
+    if v is not None:
+        refuse("speed_mps", v < -1.0, "expected >= 0 m/s (forward driving)")
+        refuse("speed_mps", v > 1.5 * top_mps,
+               f"above 1.5 x the top speed of vehicle '{vehicle.name}' ({1.5 * top_mps:.1f} m/s): "
+               "is the speed in km/h? expected m/s")
+    if "gear" in sig:
+        g = sig["gear"]
+        n = vehicle.driveline.n_gears
+        refuse("gear", (g != np.round(g)) | (g < 0) | (g > n),
+               f"expected a whole gear 0..{n} of vehicle '{vehicle.name}' (0 = neutral): wrong vehicle?")
+    if "engine_torque_nm" in sig:
+        peak = vehicle.engine.peak_torque_nm
+        tq = sig["engine_torque_nm"]
+        refuse("engine_torque_nm", np.abs(tq) > 1.5 * peak,
+               f"beyond +-1.5 x the peak torque of vehicle '{vehicle.name}' ({1.5 * peak:.0f} N m): "
+               "wrong unit (percent, kN m) or wrong vehicle?")
+    if "engine_speed_rpm" in sig:
+        rpm = sig["engine_speed_rpm"]
+        refuse("engine_speed_rpm", (rpm < -1.0) | (rpm > 1.5 * vehicle.engine.max_speed_rpm),
+               f"expected 0..{1.5 * vehicle.engine.max_speed_rpm:.0f} rpm for vehicle '{vehicle.name}'")
+        if v is not None and "gear" in sig:
+            g = sig["gear"].astype(int)
+            n = vehicle.driveline.n_gears
+            moving = (g >= 1) & (g <= n) & (v > 5.0)
+            if "clutch_engaged" in sig:
+                moving &= sig["clutch_engaged"] > 0.5
+            if moving.sum() >= 10:
+                # engine speed through the gearbox: w_e = v N_g N_fd / r_wheel
+                wheel_rpm = v[moving] * vehicle.total_ratio(g[moving]) / vehicle.tyres.wheel_radius_m * 60 / (2 * np.pi)
+                ratio = float(np.median(rpm[moving] / wheel_rpm))
+                if not 0.8 <= ratio <= 1.25:
+                    hint = (" (engine speed in rad/s?)" if 0.08 <= ratio <= 0.13 else
+                            " (speed in km/h?)" if 0.2 <= ratio <= 0.35 else "")
+                    raise DataError(
+                        f"{name}: column 'engine_speed_rpm' is {ratio:.3g} x the speed implied by 'speed_mps' "
+                        f"and 'gear' through the ratios of vehicle '{vehicle.name}' (median over "
+                        f"{int(moving.sum())} rows in gear above 5 m/s): expected about 1{hint}; wrong vehicle?")
+    if "accel_mps2" in sig:
+        refuse("accel_mps2", np.abs(sig["accel_mps2"]) > 15.0, "expected |a| <= 15 m/s^2")
+    if "grade_rad" in sig:
+        refuse("grade_rad", np.abs(sig["grade_rad"]) > 0.35,
+               "expected |grade| <= 0.35 rad: is it in % or degrees? expected radians")
+    for col in ("pedal_pct", "brake_pct"):
+        if col in sig:
+            refuse(col, (sig[col] < -1.0) | (sig[col] > 101.0), "expected 0..100 %")
+    if "clutch_engaged" in sig:
+        c = sig["clutch_engaged"]
+        refuse("clutch_engaged", (c != 0.0) & (c != 1.0), "expected 0/1 or false/true")
+    if "wind_mps" in sig:
+        refuse("wind_mps", np.abs(sig["wind_mps"]) > 40.0, "expected |wind| <= 40 m/s: is it in km/h?")
+
+
+def check_log(df: pd.DataFrame, vehicle: VehicleParams, required: Sequence[str], name: str = "log",
+              max_gap_s: float = 0.2, optional: Sequence[str] = OPTIONAL) -> CheckedLog:
+    """Check one run's table and return its signals; raises DataError naming column and row."""
+    if not isinstance(df, pd.DataFrame) or len(df) == 0 or len(df.columns) == 0:
+        raise DataError(f"{name}: the log is empty (no rows)")
+    needed = list(dict.fromkeys(["t_s", *required]))
+    missing = [c for c in needed if c not in df.columns]
+    if missing:
+        raise DataError(f"{name}: missing column(s) {missing}; this estimator needs {needed} "
+                        f"(DESIGN section 4 names and units)")
+    if "scenario_id" in df.columns:
+        runs = pd.unique(df["scenario_id"])
+        if len(runs) > 1:
+            raise DataError(f"{name}: holds {len(runs)} runs (scenario_id {list(runs[:5])}...): "
+                            "expected one run per log; split it by scenario_id")
+    t = _numeric(df, "t_s", name)
+    frame = pd.DataFrame({"t_s": t})
+    validate_log(frame, [], None, name)  # NaN, backwards, repeated time stamps
+    if t.size < 2:
+        raise DataError(f"{name}: {t.size} row: expected a log of many samples")
+    dt = np.diff(t)
+    rate = 1.0 / float(np.median(dt))
+    # a nice number when the clock is a nice number (100.00000001 Hz -> 100 Hz)
+    rate = float(np.round(rate, 6))
+    if not RATE_MIN_HZ <= rate <= RATE_MAX_HZ:
+        raise DataError(f"{name}: column 't_s' gives a sample rate of {rate:g} Hz: expected "
+                        f"{RATE_MIN_HZ:g}..{RATE_MAX_HZ:g} Hz (time in seconds?)")
+    validate_log(frame, [], rate, name)  # gaps
+    irregular = dt < 0.5 / rate
+    if irregular.any():
+        row = int(np.argmax(irregular)) + 1
+        raise DataError(f"{name}: column 't_s' steps {dt[row - 1]:.4g} s at row {row}: expected a regular "
+                        f"{1.0 / rate:g} s clock")
+    max_gap = max(0, int(np.floor(max_gap_s * rate + 1e-9)))
+    signals: dict[str, np.ndarray] = {}
+    masked = np.zeros(t.size, dtype=bool)
+    for col in list(dict.fromkeys([*required, *[c for c in optional if c in df.columns]])):
+        if col == "t_s":
+            continue
+        x = _numeric(df, col, name)
+        x, bad = _fill_gaps(x, col, t, max_gap, name, discrete=col in DISCRETE)
+        masked |= bad
+        signals[col] = x
+    _plausible(signals, vehicle, name)
+    if "gear" in signals:
+        signals["gear"] = signals["gear"].astype(np.int64)
+    return CheckedLog(signals=signals, t_s=t, rate_hz=rate, masked=masked, name=name)

@@ -1,0 +1,255 @@
+"""Compiled one-sample step of the RLS virtual sensor: regressors, selection, RLS, uncertainty.
+
+A Python-level step of :mod:`hdvmass.estimation.rls` costs tens of
+microseconds per sample in NumPy call overhead, which is what a time loop over
+one vehicle pays; this numba kernel does the same arithmetic, in the same
+order, for one vehicle and one sample in a few hundred nanoseconds. It is the
+scalar, single-scenario twin of
+
+* :func:`hdvmass.estimation.regressors.compute_regressors` (eq. 3.41, 3.35,
+  4.1) in the interior of a record, where the Savitzky-Golay derivative is a
+  plain dot product with the filter's coefficients;
+* :class:`hdvmass.dataprep.prepare.Criteria` (thesis 4.3 selection);
+* the four variants of :mod:`hdvmass.estimation.rls` (sliding window with
+  Neumaier-compensated running sums, constant forgetting, exponential
+  resetting, Vahidi's two factors);
+
+and tests hold it to the batch path (:mod:`hdvmass.sensor.batch`), which
+calls those library functions on the whole log, to 1e-9 relative.
+
+Delay: the derivative at sample j needs samples up to j + h (h = half the
+derivative window), so after sample k the kernel has processed the
+regressor of sample j = k - h. Samples j < h (no full window behind them)
+enter the RLS as phi = y = 0, like every sample outside the selection.
+
+Layout (all float64, owned by :class:`hdvmass.sensor.streaming.RlsStream`):
+
+* ``raw``  (L, N_RAW): ring of the last L = 2h + 1 raw samples;
+* ``ring`` (N_w, 2): the sliding window's products phi^2, phi y;
+* ``st``   (N_ST,): scalars below (S_*);
+* ``cfg``  (N_CFG,): constants below (C_*); ``tab`` (n_gears, 3): per gear
+  N_g N_fd, J_eq, eta.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+# raw sample channels
+R_SPEED, R_TORQUE, R_OMEGA, R_GEAR, R_CLUTCH, R_BRAKE, R_GRADE, R_ACCEL, R_WIND, R_BAD = range(10)
+N_RAW = 10
+
+# state slots
+(S_K, S_FED, S_TH, S_P, S_SUM0, S_SUM1, S_CMP0, S_CMP1, S_TH2, S_P2, S_RES, S_NRES,
+ S_STD_STAT, S_SEEN, S_LAST_USABLE) = range(15)
+N_ST = 15
+
+# config slots
+(C_VARIANT, C_H, C_NW, C_R, C_TH0, C_W, C_LAM, C_PMAX, C_RESET, C_LAM2, C_R2, C_TH20, C_PMAX2,
+ C_THMIN, C_THMAX, C_LAMRES, C_CORR, C_GAIN, C_PRIOR_STD, C_REL, C_KAERO, C_MUG, C_R_WHEEL,
+ C_EFF, C_ACC_SRC, C_USE_WIND, C_HAS_CLUTCH, C_HAS_BRAKE, C_CRIT_GEAR, C_V_LO, C_V_HI,
+ C_CRIT_CLUTCH, C_CRIT_BRAKE, C_N_GEARS) = range(34)
+N_CFG = 34
+
+SLIDING_WINDOW, CONSTANT_FORGETTING, EXPONENTIAL_RESETTING, VAHIDI = 0, 1, 2, 3
+from hdvmass.physics.vehicle import G_MPS2  # noqa: E402  (the regressors' gravity)
+
+
+@njit(cache=True)
+def _neumaier(s: float, c: float, x: float) -> tuple[float, float]:
+    # the same compensated sum as rls._neumaier_add, one channel
+    t = s + x
+    if abs(s) >= abs(x):
+        err = (s - t) + x
+    else:
+        err = (x - t) + s
+    return t, c + err
+
+
+@njit(cache=True)
+def init_state(st: np.ndarray, cfg: np.ndarray) -> None:
+    st[:] = 0.0
+    st[S_TH] = cfg[C_TH0]
+    v = int(cfg[C_VARIANT])
+    if v == EXPONENTIAL_RESETTING:
+        st[S_P] = cfg[C_R]  # information h = R
+    else:
+        st[S_P] = 1.0 / cfg[C_R]
+    st[S_TH2] = cfg[C_TH20]
+    st[S_P2] = 1.0 / cfg[C_R2]
+    st[S_STD_STAT] = -1.0  # no usable sample yet
+
+
+@njit(cache=True)
+def _rls_step(st: np.ndarray, ring: np.ndarray, cfg: np.ndarray, phi: float, y: float,
+              used: bool) -> tuple[float, bool]:
+    """One RLS update with (phi, y); returns (P of theta_1, estimate held)."""
+    v = int(cfg[C_VARIANT])
+    th = st[S_TH]
+    if v == SLIDING_WINDOW:
+        n_w = int(cfg[C_NW])
+        n_seen = int(st[S_FED])
+        new0 = phi * phi
+        new1 = phi * y
+        slot = n_seen % n_w
+        s0, c0 = _neumaier(st[S_SUM0], st[S_CMP0], new0)
+        s1, c1 = _neumaier(st[S_SUM1], st[S_CMP1], new1)
+        if n_seen >= n_w:
+            # eq. 3.25: the sample k - N leaves the window
+            s0, c0 = _neumaier(s0, c0, -ring[slot, 0])
+            s1, c1 = _neumaier(s1, c1, -ring[slot, 1])
+        ring[slot, 0] = new0
+        ring[slot, 1] = new1
+        st[S_SUM0], st[S_SUM1], st[S_CMP0], st[S_CMP1] = s0, s1, c0, c1
+        t0 = s0 + c0
+        t1 = s1 + c1
+        r = cfg[C_R]
+        # scalar eq. 3.25 as 3.9: theta = (sum phi y + R theta0) / (sum phi^2 + R)
+        p_s = 1.0 / (max(t0, 0.0) + r)
+        theta = (t1 + r * cfg[C_TH0]) * p_s
+        weight = 1.0 - r * p_s
+        held = not (weight >= cfg[C_W])
+        if not held:
+            st[S_TH] = theta
+        st[S_P] = p_s
+        return p_s, held
+    if v == CONSTANT_FORGETTING:
+        p = st[S_P]
+        p_phi = p * phi
+        den = phi * p_phi + cfg[C_LAM]  # lambda + phi P phi
+        gain = p_phi / den  # eq. 3.23
+        e = y - phi * th
+        st[S_TH] = th + gain * e  # eq. 3.12
+        p = min(p / den, cfg[C_PMAX])  # eq. 3.22, covariance bound
+        st[S_P] = p
+        return p, False
+    if v == EXPONENTIAL_RESETTING:
+        h = st[S_P] * cfg[C_LAM]
+        h = h + cfg[C_RESET]
+        h = h + phi * phi  # eq. 3.27
+        p = 1.0 / h
+        e = y - phi * th
+        st[S_TH] = th + (p * phi) * e  # eq. 3.12 with K = P_k phi_k
+        st[S_P] = h
+        return p, False
+    # Vahidi two-factor: phi = (phi, -g) when used, (0, 0) otherwise; y kinematic
+    phi2 = -G_MPS2 if used else 0.0
+    pl1 = st[S_P] * (1.0 / cfg[C_LAM])
+    pl2 = st[S_P2] * (1.0 / cfg[C_LAM2])
+    a1 = phi * phi * pl1
+    a2 = phi2 * phi2 * pl2
+    den = 1.0 + a1 + a2
+    e = y - phi * th - phi2 * st[S_TH2]
+    st[S_TH] = th + (pl1 * phi / den) * e
+    st[S_TH2] = st[S_TH2] + (pl2 * phi2 / den) * e
+    st[S_P] = min(pl1 * (den - a1) / den, cfg[C_PMAX])
+    st[S_P2] = min(pl2 * (den - a2) / den, cfg[C_PMAX2])
+    return st[S_P], False
+
+
+@njit(cache=True)
+def step(st: np.ndarray, raw: np.ndarray, ring: np.ndarray, cfg: np.ndarray, tab: np.ndarray,
+         coef: np.ndarray, sample: np.ndarray) -> tuple[float, float, float, bool]:
+    """Push one raw sample; returns (mass_kg, mass_std_kg, statistical std_kg, reliable) after it."""
+    h = int(cfg[C_H])
+    n_l = 2 * h + 1
+    k = int(st[S_K])
+    slot = k % n_l
+    for c in range(N_RAW):
+        raw[slot, c] = sample[c]
+    st[S_K] = k + 1
+    if k >= h:
+        j_slot = (k - h) % n_l
+        usable = False
+        phi = 0.0
+        y = 0.0
+        vahidi_y = 0.0
+        if k >= 2 * h:
+            # the derivative window of sample j = k - h is complete and inside the record
+            bad = False
+            for i in range(n_l):
+                if raw[i, R_BAD] != 0.0:
+                    bad = True
+            if not bad:
+                d_omega = 0.0
+                d_speed = 0.0
+                for i in range(n_l):
+                    s_i = (k - 2 * h + i) % n_l
+                    d_omega += coef[i] * raw[s_i, R_OMEGA]
+                    d_speed += coef[i] * raw[s_i, R_SPEED]
+                speed = raw[j_slot, R_SPEED]
+                gear = int(raw[j_slot, R_GEAR])
+                n_gears = int(cfg[C_N_GEARS])
+                engaged = gear >= 1 and gear <= n_gears
+                if cfg[C_HAS_CLUTCH] != 0.0:
+                    engaged = engaged and raw[j_slot, R_CLUTCH] != 0.0
+                g_idx = min(max(gear, 1), n_gears) - 1
+                # eq. 3.41: F_traction = N_g N_fd (T_eng - J_eq dw_eng/dt) / r_wheel
+                t_net = raw[j_slot, R_TORQUE] - tab[g_idx, 1] * d_omega
+                if cfg[C_EFF] != 0.0:
+                    eta = tab[g_idx, 2]
+                    t_net = t_net * (eta if t_net >= 0.0 else 1.0 / eta)
+                f_tr = tab[g_idx, 0] * t_net / cfg[C_R_WHEEL]
+                v_air = speed + raw[j_slot, R_WIND] if cfg[C_USE_WIND] != 0.0 else speed
+                f_aero = cfg[C_KAERO] * v_air * abs(v_air)  # eq. 3.35
+                grade = raw[j_slot, R_GRADE]
+                if cfg[C_ACC_SRC] != 0.0:
+                    a = raw[j_slot, R_ACCEL]
+                    yy = a + cfg[C_MUG] * math.cos(grade)
+                else:
+                    a = d_speed
+                    yy = a + cfg[C_MUG] * math.cos(grade) + G_MPS2 * math.sin(grade)
+                ph = f_tr - f_aero
+                valid = engaged and math.isfinite(ph) and math.isfinite(yy)
+                # thesis 4.3 selection criteria
+                ok = valid
+                if cfg[C_CRIT_CLUTCH] != 0.0 and cfg[C_HAS_CLUTCH] != 0.0:
+                    ok = ok and raw[j_slot, R_CLUTCH] != 0.0
+                if cfg[C_CRIT_GEAR] > 0.0:
+                    ok = ok and gear == int(cfg[C_CRIT_GEAR])
+                v_kph = speed * 3.6
+                ok = ok and v_kph >= cfg[C_V_LO] and v_kph <= cfg[C_V_HI]
+                if cfg[C_CRIT_BRAKE] != 0.0 and cfg[C_HAS_BRAKE] != 0.0:
+                    ok = ok and raw[j_slot, R_BRAKE] <= 0.0
+                if ok:
+                    usable = True
+                    phi = ph
+                    y = yy
+                    vahidi_y = a
+        if usable:
+            v = int(cfg[C_VARIANT])
+            if v == VAHIDI:
+                y_used = vahidi_y
+                e = y_used - phi * st[S_TH] - (-G_MPS2) * st[S_TH2]
+            else:
+                y_used = y
+                e = y_used - phi * st[S_TH]
+            # residual variance: exponentially weighted mean of the a-priori errors of used samples
+            st[S_RES] = st[S_RES] * cfg[C_LAMRES] + e * e
+            st[S_NRES] = st[S_NRES] * cfg[C_LAMRES] + 1.0
+            p1, held = _rls_step(st, ring, cfg, phi, y_used, True)
+        else:
+            st[S_RES] = st[S_RES] * cfg[C_LAMRES]
+            st[S_NRES] = st[S_NRES] * cfg[C_LAMRES]
+            p1, held = _rls_step(st, ring, cfg, 0.0, 0.0, False)
+        st[S_FED] += 1.0
+        theta = min(max(st[S_TH], cfg[C_THMIN]), cfg[C_THMAX])
+        m = 1.0 / theta
+        if usable and not held:
+            # Var(theta) = sigma^2 P c (c: samples per independent residual); dm/dtheta = -m^2
+            var_th = st[S_RES] / st[S_NRES] * p1 * cfg[C_CORR]
+            st[S_STD_STAT] = m * m * math.sqrt(var_th)
+            st[S_SEEN] = 1.0
+        st[S_LAST_USABLE] = 1.0 if usable else 0.0
+    theta = min(max(st[S_TH], cfg[C_THMIN]), cfg[C_THMAX])
+    m = 1.0 / theta
+    if st[S_SEEN] == 0.0:
+        return m, cfg[C_PRIOR_STD], cfg[C_PRIOR_STD], False
+    s_stat = st[S_STD_STAT]
+    s_gain = m * cfg[C_GAIN]
+    std = math.sqrt(s_stat * s_stat + s_gain * s_gain)
+    reliable = 2.0 * s_stat <= cfg[C_REL] * m
+    return m, std, s_stat, reliable

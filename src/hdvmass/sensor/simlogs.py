@@ -1,0 +1,55 @@
+"""Logs from the simulator for checking the virtual sensor (new masses, new cycles).
+
+Pure: the project's scenario catalogues and simulator (``hdvmass.scenarios``,
+``hdvmass.physics``) produce long tables in the DESIGN section 4 schema, one
+per run, with the true mass in ``mass_kg`` and the run's draws (torque gain
+error, ...) in its scenario row. Used by the tests and by
+``benchmarks/bench_estimate_accuracy.py``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import pandas as pd
+
+from hdvmass.physics.effects import Effects
+from hdvmass.physics.vehicle import VehicleParams
+from hdvmass.scenarios import generate as gen
+from hdvmass.scenarios.catalogues import CycleTestSpec, SupervisorSpec, build_catalogue
+
+__all__ = ["random_pedal_logs", "wltc_logs"]
+
+
+def _run(cat, effects: Effects, seed: int, dt_s: float) -> list[tuple[pd.DataFrame, dict]]:
+    plan = gen.plan(cat, effects, np.random.SeedSequence(seed), dt_s)
+    table = pd.concat(list(gen.run(plan)), ignore_index=True)
+    rows = plan.scenario_table.to_dict(orient="records")
+    return [(g.reset_index(drop=True), rows[int(sid)]) for sid, g in table.groupby("scenario_id", sort=True)]
+
+
+def random_pedal_logs(vehicle: VehicleParams, masses_kg: Sequence[float], duration_s: float, seed: int,
+                      sample_rate_hz: float = 100.0, speed_band_kph: tuple[float, float] = (60.0, 95.0),
+                      hold_s: tuple[float, float] = (2.0, 15.0), effects: Effects | None = None,
+                      dt_s: float = 0.01) -> list[tuple[pd.DataFrame, dict]]:
+    """Top-gear press-and-release driving (the thesis 4.3 cycle) at the given masses, one run each."""
+    spec = SupervisorSpec(vehicle=vehicle.name, sample_rate_hz=sample_rate_hz, n_runs=1, duration_s=duration_s,
+                          mass_kg=tuple(float(m) for m in masses_kg), gear=vehicle.driveline.n_gears,
+                          speed_band_kph=speed_band_kph, hold_s=hold_s, chunk_scenarios=len(masses_kg))
+    cat = build_catalogue("sensor_check", spec, vehicle, np.random.default_rng(seed), dt_s)
+    return _run(cat, effects or Effects(), seed + 1, dt_s)
+
+
+def wltc_logs(vehicle: VehicleParams, mass_min_kg: float, load_step_kg: float, n_loads: int, seed: int,
+              sample_rate_hz: float = 100.0, cycle_start_s: float = 1474.0, effects: Effects | None = None,
+              dt_s: float = 0.01) -> list[tuple[pd.DataFrame, dict]]:
+    """WLTC class 2 cut at the vehicle's top speed (thesis 5.2) from ``cycle_start_s``, at
+    mass_min_kg + i load_step_kg, i = 0..n_loads-1."""
+    spec = CycleTestSpec(vehicle=vehicle.name, sample_rate_hz=sample_rate_hz, mass_min_kg=mass_min_kg,
+                         load_max_kg=load_step_kg * (n_loads - 1), load_step_kg=load_step_kg,
+                         whole_cycle_mass_kg=mass_min_kg, cycle_start_s=cycle_start_s,
+                         window_start_s=cycle_start_s, window_length_s=1.0, segment_s=1.0,
+                         chunk_scenarios=n_loads + 1)
+    cat = build_catalogue("sensor_check_wltc", spec, vehicle, np.random.default_rng(seed), dt_s)
+    return _run(cat, effects or Effects(), seed + 1, dt_s)[:n_loads]
