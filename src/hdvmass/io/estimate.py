@@ -1,0 +1,237 @@
+"""Edge of ``hdvmass estimate`` and ``hdvmass export-onnx``: files in, the virtual sensor, files out.
+
+Reading: a log (Parquet or CSV, DESIGN section 4 columns, one run, any
+sample rate), a vehicle (a name under ``conf/vehicle`` or a YAML file) and a
+checkpoint (weights-only load; refused when made for another vehicle or with
+other inputs). Writing: the per-sample estimate (``t_s, mass_kg,
+mass_std_kg, reliable``) as Parquet or CSV, atomically - written to a
+temporary file beside the target and renamed over it only when complete, so
+an error never clobbers an existing file - and only after the estimate
+exists. Every user error is a :class:`~hdvmass.errors.HdvmassError`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+import yaml
+
+from hdvmass.errors import ConfigError, DataError, HdvmassError
+
+__all__ = ["METHODS", "add_sensor_commands", "estimate_file", "export_onnx_file", "format_summary", "load_vehicle",
+           "read_log", "run_sensor_command", "write_trace"]
+
+METHODS = ("rls", "supervised-rls", "lstm")
+OUT_SUFFIXES = (".parquet", ".csv")
+
+
+def read_log(path: str | os.PathLike[str]) -> pd.DataFrame:
+    """A log as a DataFrame; refuses a missing, empty or unreadable file with its name."""
+    path = Path(path)
+    if not path.is_file():
+        raise DataError(f"{path}: no such log file")
+    if path.stat().st_size == 0:
+        raise DataError(f"{path}: the file is empty (0 bytes)")
+    suffix = path.suffix.lower()
+    try:
+        if suffix in (".parquet", ".pq"):
+            return pd.read_parquet(path)
+        if suffix == ".csv":
+            return pd.read_csv(path)
+    except pd.errors.EmptyDataError:
+        raise DataError(f"{path}: the CSV file has no columns (empty)") from None
+    except Exception as exc:  # noqa: BLE001 - readers raise many kinds on a corrupt file
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+        raise DataError(f"{path}: not a readable {suffix[1:]} log ({type(exc).__name__}: {first[:200]})") from None
+    raise DataError(f"{path}: unknown log format {suffix!r}: expected .parquet or .csv")
+
+
+def load_vehicle(name_or_yaml: str):
+    """A vehicle by name (``conf/vehicle/<name>.yaml``) or from a YAML file."""
+    from hdvmass.config import CONF_DIR
+    from hdvmass.physics.vehicle import VehicleParams
+
+    path = Path(name_or_yaml)
+    if path.suffix.lower() not in (".yaml", ".yml"):
+        known = sorted(p.stem for p in (CONF_DIR / "vehicle").glob("*.yaml"))
+        if name_or_yaml not in known:
+            raise ConfigError(f"--vehicle {name_or_yaml!r}: unknown vehicle; expected one of {known} "
+                              "or a vehicle YAML file")
+        path = CONF_DIR / "vehicle" / f"{name_or_yaml}.yaml"
+    if not path.is_file():
+        raise ConfigError(f"--vehicle {path}: no such file")
+    try:
+        raw = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"--vehicle {path}: not valid YAML ({str(exc).splitlines()[0]})") from None
+    if not isinstance(raw, dict):
+        raise ConfigError(f"--vehicle {path}: expected a mapping of vehicle parameters")
+    return VehicleParams.from_dict(raw)
+
+
+def _checkpoint(path: Path, kind: str, vehicle_name: str):
+    from hdvmass.learning.checkpoint import load_checkpoint
+
+    if path.is_dir():
+        pattern = "supervisor*.pt" if kind == "supervisor" else "estimator_*.pt"
+        found = sorted(path.glob(pattern))
+        if len(found) != 1:
+            raise ConfigError(f"--model {path}: a directory with {len(found)} {pattern} files "
+                              f"{[p.name for p in found]}; name one file")
+        path = found[0]
+    return load_checkpoint(path, expected_kind=kind, expected_vehicle=vehicle_name)
+
+
+def _check_out(out: Path | None) -> None:
+    if out is None:
+        return
+    if out.suffix.lower() not in OUT_SUFFIXES:
+        raise ConfigError(f"--out {out}: unknown format {out.suffix!r}; expected one of {list(OUT_SUFFIXES)}")
+    if out.exists() and out.is_dir():
+        raise ConfigError(f"--out {out}: is a directory; expected a file name")
+    if not out.parent.exists():
+        raise ConfigError(f"--out {out}: directory {out.parent} does not exist")
+
+
+def write_trace(path: str | os.PathLike[str], table: pd.DataFrame) -> Path:
+    """Write the per-sample estimate atomically as Parquet or CSV."""
+    path = Path(path)
+    _check_out(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        if path.suffix.lower() == ".csv":
+            table.to_csv(tmp, index=False)
+        else:
+            table.to_parquet(tmp, index=False)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return path
+
+
+def estimate_file(log_path: str | os.PathLike[str], vehicle: str, method: str, model: str | None = None,
+                  out: str | os.PathLike[str] | None = None, rls_variant: str = "sliding_window",
+                  max_gap_s: float = 0.2):
+    """The virtual sensor over one log file; returns the :class:`~hdvmass.sensor.batch.EstimateTrace`."""
+    from hdvmass.sensor import batch
+    from hdvmass.sensor.config import RlsSensorConfig
+    from hdvmass.sensor.log_check import check_log
+
+    if method not in METHODS:
+        raise ConfigError(f"--method {method!r}: expected one of {list(METHODS)}")
+    out_path = Path(out) if out is not None else None
+    _check_out(out_path)  # before any work: a bad --out must not cost the estimate
+    veh = load_vehicle(vehicle)
+    config = RlsSensorConfig(variant=rls_variant)
+    ckpt = None
+    if method != "rls":
+        if model is None:
+            raise ConfigError(f"--method {method} needs --model PATH (a "
+                              f"{'supervisor' if method == 'supervised-rls' else 'estimator'} checkpoint)")
+        ckpt = _checkpoint(Path(model), "supervisor" if method == "supervised-rls" else "estimator", veh.name)
+    df = read_log(log_path)
+    name = str(log_path)
+    if method == "lstm":
+        assert ckpt is not None
+        settings = batch.LearnedSettings.from_checkpoint(ckpt)
+        needed = list(dict.fromkeys([*ckpt.feature_names, "speed_mps", "gear"]))
+        log = check_log(df, veh, needed, name, max_gap_s)
+        trace = batch.learned_trace(log, veh, ckpt, settings, config)
+    else:
+        needed = batch.rls_required(config)
+        if ckpt is not None:
+            needed += [f for f in ckpt.feature_names if f not in needed and f not in
+                       ("mass_hat_kg", "excitation_db", "mass_hat_rate_pct_per_s")]
+        log = check_log(df, veh, needed, name, max_gap_s)
+        if ckpt is None:
+            trace = batch.rls_trace(log, veh, config)
+        else:
+            trace = batch.supervised_trace(log, veh, ckpt, batch.SupervisorSettings.from_checkpoint(ckpt), config)
+    if out_path is not None:
+        write_trace(out_path, trace.table())
+    return trace
+
+
+def format_summary(summary: dict[str, Any]) -> str:
+    m, s = summary["final_mass_kg"], summary["final_mass_std_kg"]
+    lines = [
+        f"method          {summary['method']}",
+        f"final estimate  {m:.0f} kg +- {s:.0f} kg (1 std, {100 * s / m:.1f} %)"
+        f"{'' if summary['final_reliable'] else '  [not reliable]'}",
+        f"reliable        {100 * summary['reliable_share']:.1f} % of the {summary['duration_s']:.0f} s log",
+        f"samples         {summary['n_samples']} at {summary.get('rate_hz', float('nan')):g} Hz"
+        f", {summary.get('masked_samples', 0)} masked (filled gaps)",
+    ]
+    return "\n".join(lines)
+
+
+def export_onnx_file(model: str | os.PathLike[str], out: str | os.PathLike[str] | None = None) -> Path:
+    """Export a supervisor or estimator checkpoint's step function as ONNX (default: MODEL with .onnx)."""
+    import torch
+
+    from hdvmass.learning.checkpoint import checkpoint_from_dict
+    from hdvmass.sensor.onnx_export import save_onnx_step
+
+    path = Path(model)
+    if not path.is_file():
+        raise DataError(f"{path}: checkpoint file not found")
+    out_path = Path(out) if out is not None else path.with_suffix(".onnx")
+    if out_path.suffix.lower() != ".onnx":
+        raise ConfigError(f"--out {out_path}: expected a .onnx file name")
+    try:
+        data = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as exc:  # noqa: BLE001
+        raise DataError(f"{path}: not a readable checkpoint ({type(exc).__name__})") from None
+    kind = data.get("kind") if isinstance(data, dict) else None
+    if kind not in ("supervisor", "estimator"):
+        raise DataError(f"{path}: not an hdvmass supervisor or estimator checkpoint (kind = {kind!r})")
+    ckpt = checkpoint_from_dict(data, expected_kind=kind, expected_vehicle=str(data.get("vehicle")), source=str(path))
+    return save_onnx_step(ckpt, out_path)
+
+
+def add_sensor_commands(sub: argparse._SubParsersAction) -> None:
+    """The ``estimate`` and ``export-onnx`` subcommands."""
+    es = sub.add_parser("estimate", help="virtual load sensor: estimate the mass over a CAN log")
+    es.add_argument("log", type=Path, help="Parquet or CSV log, DESIGN section 4 columns, one run")
+    es.add_argument("--vehicle", required=True, help="vehicle name (conf/vehicle) or a vehicle YAML file")
+    es.add_argument("--method", required=True, choices=METHODS)
+    es.add_argument("--model", default=None, help="supervisor (supervised-rls) or estimator (lstm) checkpoint")
+    es.add_argument("--out", type=Path, default=None, help="per-sample estimate, .parquet or .csv")
+    es.add_argument("--rls-variant", default="sliding_window",
+                    choices=("sliding_window", "constant_forgetting", "exponential_resetting", "vahidi"))
+    es.add_argument("--max-gap-s", type=float, default=0.2, help="NaN runs up to this long are masked, longer refused")
+    es.add_argument("--json", action="store_true", help="print the summary as JSON")
+    ox = sub.add_parser("export-onnx", help="export a checkpoint's one-step function as ONNX")
+    ox.add_argument("model", type=Path)
+    ox.add_argument("--out", type=Path, default=None)
+
+
+def run_sensor_command(args: argparse.Namespace) -> int:
+    """Run ``estimate`` / ``export-onnx``; a user error prints one line and returns 2."""
+    try:
+        if args.command == "estimate":
+            if not (args.max_gap_s >= 0):
+                raise ConfigError(f"--max-gap-s {args.max_gap_s}: expected >= 0")
+            trace = estimate_file(args.log, args.vehicle, args.method, args.model, args.out, args.rls_variant,
+                                  args.max_gap_s)
+            summary = trace.summary()
+            print(json.dumps(summary, indent=1) if args.json else format_summary(summary))
+            if args.out is not None:
+                print(f"per-sample estimate written to {args.out}")
+        else:
+            path = export_onnx_file(args.model, args.out)
+            print(f"ONNX step function written to {path}")
+    except HdvmassError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    return 0

@@ -1,0 +1,164 @@
+"""Virtual load sensor: streaming estimators against the batch path, and known masses recovered."""
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from hdvmass.errors import DataError
+from hdvmass.estimation.regressors import RegressorConfig
+from hdvmass.learning.checkpoint import Checkpoint
+from hdvmass.learning.models import EstimatorNet, NetConfig, SupervisorNet
+from hdvmass.learning.normalise import MinMaxNormaliser
+from hdvmass.physics.effects import Effects
+from hdvmass.sensor.batch import (LearnedSettings, SupervisorSettings, learned_trace, rls_required, rls_trace,
+                                  supervised_trace)
+from hdvmass.sensor.config import RlsSensorConfig
+from hdvmass.sensor.log_check import check_log
+from hdvmass.sensor.recurrent_step import RecurrentStep
+from hdvmass.sensor.simlogs import random_pedal_logs
+from hdvmass.sensor.streaming import (Estimate, LearnedStream, RlsStream, StreamingEstimator, SupervisedRlsStream,
+                                      run_stream)
+
+VARIANTS = ("sliding_window", "constant_forgetting", "exponential_resetting", "vahidi")
+
+
+@pytest.fixture(scope="module")
+def log_9t(truck):
+    df, row = random_pedal_logs(truck, [9100.0], duration_s=120.0, seed=5)[0]
+    return df, row
+
+
+@pytest.fixture(scope="module")
+def ideal_logs(truck):
+    # every simulator effect off: the simulator is the RLS model (thesis eq. 4.1)
+    return random_pedal_logs(truck, [7400.0, 11600.0], duration_s=120.0, seed=9, effects=Effects.all_off())
+
+
+def _rows(log):
+    cols = list(log.signals)
+    return [dict(zip(cols, vals)) for vals in zip(*[log.signals[c] for c in cols])]
+
+
+@pytest.mark.parametrize("variant", VARIANTS)
+def test_stream_equals_batch(truck, log_9t, variant):
+    cfg = RlsSensorConfig(variant=variant, window_s=30.0)
+    log = check_log(log_9t[0], truck, rls_required(cfg))
+    batch = rls_trace(log, truck, cfg)
+    stream = RlsStream(truck, log.rate_hz, cfg)
+    assert isinstance(stream, StreamingEstimator)
+    out = run_stream(stream, _rows(log))
+    np.testing.assert_allclose(out[:, 0], batch.mass_kg, rtol=1e-9)
+    np.testing.assert_allclose(out[:, 1], batch.mass_std_kg, rtol=1e-9)
+    np.testing.assert_array_equal(out[:, 2].astype(bool), batch.reliable)
+    # reset starts over: the same first estimates again
+    stream.reset()
+    again = run_stream(stream, _rows(log)[:500])
+    np.testing.assert_array_equal(again, out[:500])
+
+
+def test_rls_recovers_known_mass_on_the_rls_model(truck, ideal_logs):
+    # the ideal simulator has a lossless driveline: so must the regressor
+    cfg = RlsSensorConfig(regressors=RegressorConfig(driveline_efficiency=False), torque_gain_std=0.0)
+    for df, row in ideal_logs:
+        tr = rls_trace(check_log(df, truck, rls_required(cfg)), truck, cfg)
+        m = row["mass_kg"]
+        assert abs(tr.mass_kg[-1] - m) / m < 0.005
+        # no residual, no gain error: the statistical std is tiny and the sensor says reliable
+        assert tr.info["final_mass_std_stat_kg"] < 0.005 * m
+        assert tr.reliable[-1]
+
+
+def test_std_is_calibrated_scale(truck, log_9t):
+    """The uncertainty is not decoration: it includes the torque gain floor and shrinks with data."""
+    cfg = RlsSensorConfig()
+    tr = rls_trace(check_log(log_9t[0], truck, rls_required(cfg)), truck, cfg)
+    gain_floor = truck.sensors.torque_gain_error_std * tr.mass_kg[-1]
+    assert tr.mass_std_kg[-1] >= gain_floor * (1 - 1e-12)
+    assert tr.mass_std_kg[0] == pytest.approx(cfg.prior_std(truck))
+    assert tr.mass_std_kg[-1] < tr.mass_std_kg[0]
+
+
+def test_stream_masks_nan_and_refuses_missing_keys(truck, log_9t):
+    cfg = RlsSensorConfig()
+    log = check_log(log_9t[0], truck, rls_required(cfg))
+    rows = _rows(log)[:3000]
+    rows[1500] = {**rows[1500], "engine_torque_nm": float("nan")}
+    out = run_stream(RlsStream(truck, log.rate_hz, cfg), rows)
+    assert np.isfinite(out).all()
+    with pytest.raises(DataError, match="engine_speed_rpm"):
+        RlsStream(truck, log.rate_hz, cfg).update({"speed_mps": 20.0, "engine_torque_nm": 100.0, "gear": 8})
+
+
+@pytest.mark.parametrize("cell,layer_norm,n_layers", [("lstm", True, 2), ("gru", True, 2), ("lstm", False, 1)])
+def test_recurrent_step_equals_torch(cell, layer_norm, n_layers):
+    torch.manual_seed(3)
+    net = EstimatorNet(NetConfig(cell=cell, hidden_units=8, n_layers=n_layers, layer_norm=layer_norm,
+                                 n_inputs=4)).eval()
+    x = np.random.default_rng(0).normal(size=(3, 40, 4)).astype(np.float32)
+    ref = net(torch.from_numpy(x)).detach().double().numpy()
+    got = RecurrentStep.from_module(net).run(x)[:, -1]
+    np.testing.assert_allclose(got, ref, atol=1e-5)
+
+
+def _estimator_ckpt(features, n_steps, rate_hz, seed=0):
+    torch.manual_seed(seed)
+    net = EstimatorNet(NetConfig(cell="lstm", hidden_units=8, n_layers=2, n_inputs=len(features))).eval()
+    lo = {"speed_mps": 15.0, "accel_mps2": -1.0, "engine_torque_nm": -200.0, "engine_speed_rpm": 600.0,
+          "pedal_pct": 0.0}
+    hi = {"speed_mps": 27.0, "accel_mps2": 1.0, "engine_torque_nm": 1000.0, "engine_speed_rpm": 2000.0,
+          "pedal_pct": 100.0}
+    xn = MinMaxNormaliser(np.array([lo[f] for f in features]), np.array([hi[f] for f in features]), tuple(features))
+    yn = MinMaxNormaliser(np.array([6800.0]), np.array([10800.0]), ("mass_kg",))
+    extra = {"metrics": {"n_steps": n_steps, "rate_hz": rate_hz, "val_mape_pct": 3.0}}
+    return Checkpoint(net, "estimator", "truck", tuple(features), xn, yn, extra)
+
+
+FEATURES = ("speed_mps", "accel_mps2", "engine_torque_nm", "engine_speed_rpm", "pedal_pct")
+
+
+def test_learned_stream_equals_batch_windows(truck, log_9t):
+    df = log_9t[0].iloc[::10].reset_index(drop=True)  # the network's own 10 Hz
+    ckpt = _estimator_ckpt(FEATURES, n_steps=40, rate_hz=10.0)
+    settings = LearnedSettings(n_steps=40, rate_hz=10.0, rel_std=0.03, hop_s=1.0, accel_min_mps2=-1.0)
+    log = check_log(df, truck, list(FEATURES) + ["gear"])
+    batch = learned_trace(log, truck, ckpt, settings)
+    stream = LearnedStream(truck, ckpt, settings)
+    assert stream.n_phases == 4
+    out = run_stream(stream, _rows(log))
+    np.testing.assert_allclose(out[:, 0], batch.mass_kg, rtol=1e-5)
+    np.testing.assert_array_equal(out[:, 2].astype(bool), batch.reliable)
+    assert batch.info["reliable_windows"] > 0
+
+
+def test_supervised_stream_follows_or_holds(truck, log_9t):
+    cfg = RlsSensorConfig(window_s=30.0)
+    torch.manual_seed(0)
+    feats = ("speed_mps", "engine_speed_rpm", "engine_torque_nm", "accel_mps2", "mass_hat_kg")
+    net = SupervisorNet(NetConfig(cell="lstm", hidden_units=4, n_layers=2, dropout=0.2, n_inputs=5)).eval()
+    norm = MinMaxNormaliser(np.array([15, 600, -200, -1, 5000.0]), np.array([27, 2000, 1000, 1, 15000.0]), feats)
+    sup = Checkpoint(net, "supervisor", "truck", feats, norm, None, {"rate_hz": 10.0, "threshold": 0.0})
+    log = check_log(log_9t[0], truck, rls_required(cfg) + ["accel_mps2"])
+    rows = _rows(log)
+    rls_out = run_stream(RlsStream(truck, log.rate_hz, cfg), rows)
+    # threshold 0: always reliable -> the RLS itself from the first used sample on
+    always = run_stream(SupervisedRlsStream(truck, log.rate_hz, sup, SupervisorSettings(10.0, 0.0), cfg), rows)
+    first = int(np.argmax(always[:, 2]))
+    assert always[:, 2].any()
+    np.testing.assert_allclose(always[first:, 0], rls_out[first:, 0], rtol=1e-12)
+    # threshold above 1: never reliable -> the start value throughout, and so says the batch path
+    never_settings = SupervisorSettings(10.0, 1.5)
+    never = run_stream(SupervisedRlsStream(truck, log.rate_hz, sup, never_settings, cfg), rows)
+    start = 0.5 * (truck.body.mass_unladen_kg + truck.body.mass_max_kg)
+    assert np.all(never[:, 0] == start) and not never[:, 2].any()
+    b = supervised_trace(log, truck, sup, never_settings, cfg)
+    assert np.all(b.mass_kg == start) and not b.reliable.any()
+    b_always = supervised_trace(log, truck, sup, SupervisorSettings(10.0, 0.0), cfg)
+    np.testing.assert_allclose(b_always.mass_kg[first:], rls_out[first:, 0], rtol=1e-9)
+
+
+def test_estimate_is_a_named_triple():
+    e = Estimate(9000.0, 100.0, True)
+    m, s, r = e
+    assert (m, s, r) == (9000.0, 100.0, True) and math.isfinite(e.mass_std_kg)
