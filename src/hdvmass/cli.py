@@ -36,7 +36,13 @@ def main(argv: list[str] | None = None) -> int:
     et.add_argument("--models", type=Path, default=Path("models/estimators"))
     et.add_argument("--prepared", type=Path, default=Path("data/prepared"))
     et.add_argument("--json", type=Path, default=None)
+    from hdvmass.io.estimate import add_sensor_commands, run_sensor_command
+
+    add_sensor_commands(sub)  # estimate, export-onnx (the virtual load sensor)
     args = ap.parse_args(argv)
+
+    if args.command in ("estimate", "export-onnx"):
+        return run_sensor_command(args)
 
     if args.command == "compose-params":
         from hdvmass.config import compose_params, write_params
