@@ -1,0 +1,232 @@
+"""`hdvmass estimate` end to end: good logs give finite estimates, bad logs one clear line and exit 2."""
+
+import numpy as np
+import pandas as pd
+import pytest
+import torch
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from hdvmass.cli import main
+from hdvmass.learning.checkpoint import save_checkpoint
+from hdvmass.learning.models import EstimatorNet, NetConfig, SupervisorNet
+from hdvmass.learning.normalise import MinMaxNormaliser
+from hdvmass.sensor.simlogs import random_pedal_logs
+
+COLUMNS = ["t_s", "speed_mps", "accel_mps2", "engine_torque_nm", "engine_speed_rpm", "pedal_pct", "brake_pct",
+           "gear", "clutch_engaged", "grade_rad"]
+FEATURES = ("speed_mps", "accel_mps2", "engine_torque_nm", "engine_speed_rpm", "pedal_pct")
+
+
+@pytest.fixture(scope="module")
+def base_log(truck) -> pd.DataFrame:
+    df, _ = random_pedal_logs(truck, [9000.0], duration_s=60.0, seed=21, sample_rate_hz=50.0)[0]
+    return df[COLUMNS + ["mass_kg"]].reset_index(drop=True)
+
+
+@pytest.fixture(scope="module")
+def models(tmp_path_factory):
+    root = tmp_path_factory.mktemp("models")
+    torch.manual_seed(0)
+    est = EstimatorNet(NetConfig(cell="lstm", hidden_units=6, n_layers=2, n_inputs=5)).eval()
+    xn = MinMaxNormaliser(np.array([15, -1, -200, 600, 0.0]), np.array([27, 1, 1000, 2000, 100.0]), FEATURES)
+    yn = MinMaxNormaliser(np.array([6800.0]), np.array([10800.0]), ("mass_kg",))
+    extra = {"metrics": {"n_steps": 50, "rate_hz": 10.0, "val_mape_pct": 3.0}}
+    save_checkpoint(root / "estimator_N4.pt", est, vehicle="truck", feature_names=FEATURES, input_normaliser=xn,
+                    label_normaliser=yn, extra=extra)
+    save_checkpoint(root / "estimator_bus.pt", est, vehicle="city_bus", feature_names=FEATURES, input_normaliser=xn,
+                    label_normaliser=yn, extra=extra)
+    other = ("speed_mps", "accel_mps2", "engine_torque_nm", "engine_speed_rpm", "wind_mps")
+    save_checkpoint(root / "estimator_wind.pt", est, vehicle="truck", feature_names=other,
+                    input_normaliser=MinMaxNormaliser(xn.x_min, xn.x_max, other), label_normaliser=yn, extra=extra)
+    sfeat = ("speed_mps", "engine_speed_rpm", "engine_torque_nm", "accel_mps2", "mass_hat_kg")
+    sup = SupervisorNet(NetConfig(cell="lstm", hidden_units=4, n_layers=2, dropout=0.2, n_inputs=5)).eval()
+    sn = MinMaxNormaliser(np.array([15, 600, -200, -1, 5000.0]), np.array([27, 2000, 1000, 1, 15000.0]), sfeat)
+    save_checkpoint(root / "supervisor.pt", sup, vehicle="truck", feature_names=sfeat, input_normaliser=sn,
+                    extra={"rate_hz": 10.0, "threshold": 0.5})
+    return root
+
+
+def _estimate(path, *extra) -> list[str]:
+    return ["estimate", str(path), "--vehicle", "truck", *extra]
+
+
+@pytest.mark.parametrize("fmt", ["parquet", "csv"])
+def test_rls_estimate_writes_per_sample_table(tmp_path, base_log, capsys, fmt):
+    log = tmp_path / f"log.{fmt}"
+    (base_log.to_parquet if fmt == "parquet" else base_log.to_csv)(log, index=False)
+    out = tmp_path / f"est.{fmt}"
+    assert main(_estimate(log, "--method", "rls", "--out", str(out))) == 0
+    text = capsys.readouterr().out
+    assert "final estimate" in text and "reliable" in text
+    table = pd.read_parquet(out) if fmt == "parquet" else pd.read_csv(out)
+    assert list(table.columns) == ["t_s", "mass_kg", "mass_std_kg", "reliable"]
+    assert len(table) == len(base_log)
+    assert np.isfinite(table[["mass_kg", "mass_std_kg"]].to_numpy()).all()
+    # 60 s of top-gear driving: already near the 9 t truth (the torque gain error sets the floor)
+    assert abs(table["mass_kg"].iloc[-1] - 9000.0) / 9000.0 < 0.1
+
+
+def test_learned_and_supervised_methods_run(tmp_path, base_log, models, capsys):
+    log = tmp_path / "log.parquet"
+    base_log.to_parquet(log)
+    for method, model in (("lstm", "estimator_N4.pt"), ("supervised-rls", "supervisor.pt")):
+        out = tmp_path / f"{method}.csv"
+        assert main(_estimate(log, "--method", method, "--model", str(models / model), "--out", str(out))) == 0
+        assert np.isfinite(pd.read_csv(out)[["mass_kg", "mass_std_kg"]].to_numpy()).all()
+    assert main(_estimate(log, "--method", "lstm")) == 2
+    assert "needs --model" in capsys.readouterr().err
+
+
+def _mutations(df: pd.DataFrame) -> dict[str, tuple[pd.DataFrame, str]]:
+    nan_run = df.copy()
+    nan_run.loc[100:160, "engine_torque_nm"] = np.nan
+    kph = df.assign(speed_mps=df["speed_mps"] * 3.6)
+    rads = df.assign(engine_speed_rpm=df["engine_speed_rpm"] * 2 * np.pi / 60)
+    dup = df.copy()
+    dup.loc[50, "t_s"] = dup.loc[49, "t_s"]
+    back = df.copy()
+    back.loc[70, "t_s"] = back.loc[68, "t_s"]
+    text = df.astype({"gear": str})  # a text column, as a CSV export with a stray label gives
+    text.loc[33, "gear"] = "eight"
+    pct_grade = df.assign(grade_rad=df["grade_rad"] + 5.0)
+    return {
+        "missing column": (df.drop(columns="engine_torque_nm"), "missing column(s) ['engine_torque_nm']"),
+        "NaN run": (nan_run, "column 'engine_torque_nm' is nan for 61 rows from row 100"),
+        "speed in km/h": (kph, "is the speed in km/h"),
+        "engine speed in rad/s": (rads, "engine_speed_rpm"),
+        "duplicated time stamp": (dup, "repeats the time stamp"),
+        "time going back": (back, "goes back in time at row 70"),
+        "text in a number column": (text, "column 'gear' holds 'eight' at row 33"),
+        "grade in percent": (pct_grade, "grade_rad"),
+        "two runs": (pd.concat([df.assign(scenario_id=0), df.assign(scenario_id=1)]), "2 runs"),
+        "no rows": (df.iloc[:0], "empty"),
+    }
+
+
+BAD_CASES = ["missing column", "NaN run", "speed in km/h", "engine speed in rad/s", "duplicated time stamp",
+             "time going back", "text in a number column", "grade in percent", "two runs", "no rows"]
+
+
+@pytest.mark.parametrize("case", BAD_CASES)
+def test_bad_log_gives_one_clear_line(tmp_path, base_log, capsys, case):
+    bad, expected = _mutations(base_log)[case]
+    log = tmp_path / "bad.parquet"
+    bad.to_parquet(log, index=False)
+    out = tmp_path / "est.csv"
+    out.write_text("previous result\n")
+    assert main(_estimate(log, "--method", "rls", "--out", str(out))) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("error: ") and len(err.splitlines()) == 1
+    assert expected in err
+    assert out.read_text() == "previous result\n"  # never clobbered on error
+
+
+def test_short_nan_gap_is_masked_and_reported(tmp_path, base_log, capsys):
+    df = base_log.copy()
+    df.loc[1000:1004, "engine_speed_rpm"] = np.nan  # 0.1 s at 50 Hz
+    log = tmp_path / "gap.csv"
+    df.to_csv(log, index=False)
+    assert main(_estimate(log, "--method", "rls", "--json")) == 0
+    text = capsys.readouterr().out
+    assert '"masked_samples": 5' in text
+
+
+def test_wrong_vehicle_model_and_files(tmp_path, base_log, models, capsys):
+    log = tmp_path / "log.parquet"
+    base_log.to_parquet(log)
+    cases = [
+        (["estimate", str(log), "--vehicle", "city_bus", "--method", "rls"], "vehicle 'city_bus'"),
+        (["estimate", str(log), "--vehicle", "lorry", "--method", "rls"], "unknown vehicle"),
+        (_estimate(log, "--method", "lstm", "--model", str(models / "estimator_bus.pt")),
+         "trained for vehicle 'city_bus', expected 'truck'"),
+        (_estimate(log, "--method", "lstm", "--model", str(models / "estimator_wind.pt")), "'wind_mps'"),
+        (_estimate(log, "--method", "lstm", "--model", str(models / "supervisor.pt")), "holds a 'supervisor'"),
+        (_estimate(tmp_path / "none.parquet", "--method", "rls"), "no such log file"),
+        (_estimate(log, "--method", "rls", "--out", str(tmp_path / "x.xlsx")), "unknown format '.xlsx'"),
+    ]
+    empty = tmp_path / "empty.csv"
+    empty.write_text("")
+    cases.append((_estimate(empty, "--method", "rls"), "empty"))
+    header_only = tmp_path / "header.csv"
+    header_only.write_text(",".join(COLUMNS) + "\n")
+    cases.append((_estimate(header_only, "--method", "rls"), "empty"))
+    for argv, expected in cases:
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err.strip()
+        assert err.startswith("error: ") and len(err.splitlines()) == 1 and expected in err, (argv, err)
+
+
+# --- property: no malformed log makes the CLI raise or print a NaN -----------------------------------------
+
+_OPS = st.sampled_from(["drop", "nan", "nan_run", "scale", "shuffle", "dup", "truncate", "negate", "text", "inf",
+                        "constant", "jitter"])
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(ops=st.lists(st.tuples(_OPS, st.sampled_from(COLUMNS), st.integers(0, 10**6), st.floats(0.01, 1000.0)),
+                    min_size=1, max_size=3),
+       fmt=st.sampled_from(["parquet", "csv"]), method=st.sampled_from(["rls", "supervised-rls", "lstm"]))
+def test_malformed_logs_never_traceback_nor_nan(tmp_path, base_log, models, capsys, ops, fmt, method):
+    df = base_log.iloc[::5].reset_index(drop=True).copy()  # 10 Hz: fast
+    for op, col, pos, factor in ops:
+        n = len(df)
+        if n == 0:
+            break
+        i = pos % n
+        if op == "drop" and col in df:
+            df = df.drop(columns=col)
+        elif col not in df:
+            continue
+        elif op == "nan":
+            df[col] = df[col].astype(float)
+            df.loc[i, col] = np.nan
+        elif op == "nan_run":
+            df[col] = df[col].astype(float)
+            df.loc[i: i + int(factor) % 50, col] = np.nan
+        elif op == "scale":
+            df[col] = df[col].astype(float) * factor
+        elif op == "shuffle":
+            df = df.sample(frac=1.0, random_state=pos % 1000).reset_index(drop=True)
+        elif op == "dup":
+            df = pd.concat([df.iloc[: i + 1], df.iloc[i:]], ignore_index=True)
+        elif op == "truncate":
+            df = df.iloc[: i].reset_index(drop=True)
+        elif op == "negate":
+            df[col] = -df[col].astype(float)
+        elif op == "text":
+            df[col] = df[col].astype(object)
+            df.loc[i, col] = "n/a"
+        elif op == "inf":
+            df[col] = df[col].astype(float)
+            df.loc[i, col] = np.inf
+        elif op == "constant":
+            df[col] = float(factor)
+        elif op == "jitter":
+            df[col] = df[col].astype(float) + np.random.default_rng(pos).normal(0, factor, n)
+    log = tmp_path / f"m.{fmt}"
+    if fmt == "parquet":
+        try:
+            df.to_parquet(log, index=False)
+        except Exception:  # a column pyarrow cannot store (mixed text and numbers): write it as CSV instead
+            log = tmp_path / "m.csv"
+            df.to_csv(log, index=False)
+    else:
+        df.to_csv(log, index=False)
+    out = tmp_path / "est.csv"
+    if out.exists():
+        out.unlink()
+    argv = _estimate(log, "--method", method, "--out", str(out))
+    if method != "rls":
+        argv += ["--model", str(models / ("supervisor.pt" if method == "supervised-rls" else "estimator_N4.pt"))]
+    code = main(argv)  # any exception here is a failure of the property
+    captured = capsys.readouterr()
+    assert code in (0, 2)
+    if code == 2:
+        err = captured.err.strip()
+        assert err.startswith("error: ") and len(err.splitlines()) == 1
+        assert not out.exists()
+    else:
+        assert "nan" not in captured.out.lower()
+        table = pd.read_csv(out)
+        assert np.isfinite(table[["mass_kg", "mass_std_kg"]].to_numpy()).all()
