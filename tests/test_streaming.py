@@ -118,18 +118,31 @@ def _estimator_ckpt(features, n_steps, rate_hz, seed=0):
 FEATURES = ("speed_mps", "accel_mps2", "engine_torque_nm", "engine_speed_rpm", "pedal_pct")
 
 
-def test_learned_stream_equals_batch_windows(truck, log_9t):
+@pytest.mark.parametrize("window_start", ["onset", "rolling"])
+def test_learned_stream_equals_batch_windows(truck, log_9t, window_start):
     df = log_9t[0].iloc[::10].reset_index(drop=True)  # the network's own 10 Hz
     ckpt = _estimator_ckpt(FEATURES, n_steps=40, rate_hz=10.0)
-    settings = LearnedSettings(n_steps=40, rate_hz=10.0, rel_std=0.03, hop_s=1.0, accel_min_mps2=-1.0)
+    settings = LearnedSettings(n_steps=40, rate_hz=10.0, rel_std=0.03, window_start=window_start, hop_s=1.0,
+                               accel_min_mps2=-1.0, max_windows=3)
     log = check_log(df, truck, list(FEATURES) + ["gear"])
     batch = learned_trace(log, truck, ckpt, settings)
     stream = LearnedStream(truck, ckpt, settings)
-    assert stream.n_phases == 4
     out = run_stream(stream, _rows(log))
+    assert batch.info["n_windows"] >= 5
     np.testing.assert_allclose(out[:, 0], batch.mass_kg, rtol=1e-5)
     np.testing.assert_array_equal(out[:, 2].astype(bool), batch.reliable)
     assert batch.info["reliable_windows"] > 0
+
+
+def test_onset_windows_start_at_the_last_steady_sample():
+    from hdvmass.sensor.batch import window_starts
+
+    s = LearnedSettings(n_steps=5, rate_hz=10.0, rel_std=0.0, onset_quiet_s=0.3, max_windows=1)
+    pedal = np.array([0, 0, 0, 0, 0, 30, 60, 60, 60, 60, 60, 60, 0, 0, 0, 0, 0, 0, 0, 0], dtype=float)
+    # onsets: 0 -> 30 at sample 5 (window from 4); 60 -> 0 at 12 (window from 11); 30 -> 60 at 6 is no onset
+    np.testing.assert_array_equal(window_starts(pedal, pedal.size, s), [4, 11])
+    # a window that would run past the log's end is not started
+    np.testing.assert_array_equal(window_starts(pedal[:15], 15, s), [4])
 
 
 def test_supervised_stream_follows_or_holds(truck, log_9t):

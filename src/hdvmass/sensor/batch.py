@@ -260,12 +260,27 @@ def supervised_trace(log: CheckedLog, vehicle: VehicleParams, supervisor: Checkp
               "supervisor_rate_hz": settings.rate_hz, "threshold": settings.threshold})
 
 
+WINDOW_STARTS = ("onset", "rolling")
+
+
 @dataclass(frozen=True)
 class LearnedSettings:
     """How a seq-to-one estimator runs on a log.
 
     n_steps, rate_hz: the training window (from the checkpoint).
-    hop_s: a new window ends every hop_s (default 1 s).
+    window_start: where windows begin.
+
+    * ``"onset"`` (default): at the onset of a pedal manoeuvre - the pedal
+      steady (changes below ``onset_step_pct`` per network sample) for
+      ``onset_quiet_s``, then a change of at least ``onset_step_pct`` - the
+      window starting at the last steady sample. That is how every training
+      window begins (thesis 5.2: steady speed and pedal, then a pedal step or
+      ramp at t = 0); a window cut at an arbitrary time is outside the
+      training distribution, and a network trained on aligned windows can be
+      several times less accurate there. At most ``max_windows`` windows run
+      at once (later onsets wait for a free one).
+    * ``"rolling"``: a window ends every ``hop_s``, wherever the manoeuvre is.
+
     accel_min_mps2: a window counts as excited ("reliable") when it lies
         inside the selection criteria and the speed rises by at least this
         much per second over it: the thesis finds the networks accurate only
@@ -277,11 +292,26 @@ class LearnedSettings:
     n_steps: int
     rate_hz: float
     rel_std: float
+    window_start: str = "onset"
     hop_s: float = 1.0
+    onset_step_pct: float = 1.0
+    onset_quiet_s: float = 1.0
+    max_windows: int = 10
     accel_min_mps2: float = 0.05
 
+    def __post_init__(self) -> None:
+        if self.window_start not in WINDOW_STARTS:
+            raise ConfigError(f"window_start = {self.window_start!r}: expected one of {list(WINDOW_STARTS)}")
+        if self.n_steps < 2 or not self.rate_hz > 0 or not self.rel_std >= 0 or self.max_windows < 1:
+            raise ConfigError(f"LearnedSettings {self}: expected n_steps >= 2, rate_hz > 0, rel_std >= 0, "
+                              "max_windows >= 1")
+
+    @property
+    def quiet_samples(self) -> int:
+        return max(1, int(round(self.onset_quiet_s * self.rate_hz)))
+
     @classmethod
-    def from_checkpoint(cls, ckpt: Checkpoint, hop_s: float = 1.0, accel_min_mps2: float = 0.05) -> LearnedSettings:
+    def from_checkpoint(cls, ckpt: Checkpoint, **overrides: Any) -> LearnedSettings:
         metrics = ckpt.extra.get("metrics", {}) if isinstance(ckpt.extra, dict) else {}
         spec = ckpt.extra.get("spec", {}) if isinstance(ckpt.extra, dict) else {}
         try:
@@ -292,18 +322,47 @@ class LearnedSettings:
                             "the train_estimator stage)") from None
         mape = metrics.get("val_mape_pct")
         rel = math.sqrt(math.pi / 2.0) * float(mape) / 100.0 if mape is not None else 0.05
-        return cls(n_steps, rate, rel, hop_s, accel_min_mps2)
+        return cls(n_steps, rate, rel, **overrides)
+
+
+def onset(pedal_pct: np.ndarray, k: int, settings: LearnedSettings) -> bool:
+    """Whether a pedal manoeuvre starts between network samples k - 1 and k (see LearnedSettings)."""
+    if k < 1 or abs(pedal_pct[k] - pedal_pct[k - 1]) < settings.onset_step_pct:
+        return False
+    before = pedal_pct[max(0, k - 1 - settings.quiet_samples): k]
+    return bool(np.all(np.abs(np.diff(before)) < settings.onset_step_pct))
+
+
+def window_starts(pedal_pct: np.ndarray | None, n_samples: int, settings: LearnedSettings) -> np.ndarray:
+    """First network sample of every window (the last one must fit in the log)."""
+    n = settings.n_steps
+    if settings.window_start == "rolling" or pedal_pct is None:
+        hop = max(1, int(round(settings.hop_s * settings.rate_hz)))
+        return np.arange(n - 1, n_samples, hop) - (n - 1)
+    d = np.abs(np.diff(pedal_pct))
+    big = np.r_[False, d >= settings.onset_step_pct]
+    starts: list[int] = []
+    for k in np.flatnonzero(big):
+        if not onset(pedal_pct, int(k), settings):
+            continue
+        s = int(k) - 1
+        # a window started at s' is still running at sample k when s' + n - 1 >= k
+        if sum(1 for s2 in starts[-settings.max_windows:] if s2 >= s - n + 2) < settings.max_windows:
+            starts.append(s)
+    out = np.array(starts, dtype=np.int64)
+    return out[out + n <= n_samples]
 
 
 def learned_trace(log: CheckedLog, vehicle: VehicleParams, estimator: Checkpoint, settings: LearnedSettings,
                   config: RlsSensorConfig = RlsSensorConfig()) -> EstimateTrace:
-    """A seq-to-one LSTM/GRU estimator on rolling windows of its training length (method ``lstm``).
+    """A seq-to-one LSTM/GRU estimator on windows of its training length (method ``lstm``).
 
     The network was trained on windows of n_steps from a zero state, so it is
-    run exactly so: on the window of the last n_steps samples, from a zero
-    state, every hop (carrying the state across windows would feed it
-    sequences longer than any it saw). The estimate is the mean of the
-    reliable windows' outputs so far (the latest window's before the first).
+    run exactly so: each window from a zero state (carrying the state across
+    windows would feed it sequences longer than any it saw), starting where
+    training windows start (see :class:`LearnedSettings`). The estimate is the
+    mean of the reliable windows' outputs so far (the latest window's before
+    the first); a sample shows the windows that ended at or before it.
     """
     from hdvmass.learning.estimator_data import predict_mass_kg
 
@@ -317,40 +376,56 @@ def learned_trace(log: CheckedLog, vehicle: VehicleParams, estimator: Checkpoint
     x = np.stack([log.signals[f].astype(float) for f in estimator.feature_names], axis=0)
     xr = resample_continuous(x, log.rate_hz, rate_m).T.astype(np.float32)   # (N, F)
     n_m = xr.shape[0]
-    crit_cols = {c: resample_discrete(log.signals[c], log.rate_hz, rate_m)[:n_m] for c in
-                 ("gear", "clutch_engaged", "brake_pct") if c in log.signals}
-    speed = resample_continuous(log.signals["speed_mps"], log.rate_hz, rate_m)[:n_m]
-    crit_cols["speed_mps"] = speed
-    masked = resample_discrete(log.masked, log.rate_hz, rate_m)[:n_m]
-    ok = config.criteria_for(vehicle).mask(pd.DataFrame(crit_cols)) & ~masked
     n_steps = settings.n_steps
-    hop = max(1, int(round(settings.hop_s * rate_m)))
-    start_mass = float(np.mean([estimator.label_normaliser.x_min[0], estimator.label_normaliser.x_max[0]]))
-    t_m = log.t_s[0] + np.arange(n_m) / rate_m
     if n_m < n_steps:
         raise DataError(f"{log.name}: {log.t_s[-1] - log.t_s[0]:.1f} s is shorter than the network's "
                         f"{n_steps / rate_m:g} s window")
-    ends = np.arange(n_steps - 1, n_m, hop)
-    windows = np.lib.stride_tricks.sliding_window_view(xr, (n_steps, xr.shape[1]))[:, 0][ends - n_steps + 1]
-    m_win = predict_mass_kg(estimator, windows)
+    crit_cols = {c: resample_discrete(log.signals[c], log.rate_hz, rate_m)[:n_m] for c in
+                 ("gear", "clutch_engaged", "brake_pct") if c in log.signals}
+    speed = xr[:, estimator.feature_names.index("speed_mps")].astype(float) if "speed_mps" in \
+        estimator.feature_names else resample_continuous(log.signals["speed_mps"], log.rate_hz, rate_m)[:n_m]
+    crit_cols["speed_mps"] = speed
+    masked = resample_discrete(log.masked, log.rate_hz, rate_m)[:n_m]
+    ok = config.criteria_for(vehicle).mask(pd.DataFrame(crit_cols)) & ~masked
+    pedal = None
+    if "pedal_pct" in estimator.feature_names:
+        pedal = xr[:, estimator.feature_names.index("pedal_pct")].astype(float)
+    elif "pedal_pct" in log.signals:
+        pedal = resample_continuous(log.signals["pedal_pct"], log.rate_hz, rate_m)[:n_m]
+    start_mass = float(np.mean([estimator.label_normaliser.x_min[0], estimator.label_normaliser.x_max[0]]))
+    t_m = log.t_s[0] + np.arange(n_m) / rate_m
+    starts = window_starts(pedal, n_m, settings)
+    ends = starts + n_steps - 1
+    if starts.size:
+        windows = np.lib.stride_tricks.sliding_window_view(xr, (n_steps, xr.shape[1]))[:, 0][starts]
+        m_win = predict_mass_kg(estimator, windows)
+    else:
+        m_win = np.zeros(0)
     # window reliability: inside the criteria throughout, and accelerating
     ok_c = np.r_[0, np.cumsum(~ok)]
-    inside = (ok_c[ends + 1] - ok_c[ends - n_steps + 1]) == 0
-    accel = (speed[ends] - speed[ends - n_steps + 1]) / ((n_steps - 1) / rate_m)
+    inside = (ok_c[ends + 1] - ok_c[starts]) == 0
+    accel = (speed[ends] - speed[starts]) / ((n_steps - 1) / rate_m)
     rel_win = inside & (accel >= settings.accel_min_mps2)
+    # windows that end on the same sample are taken in start order, as the stream takes them
+    order = np.lexsort((starts, ends))
+    ends, m_win, rel_win = ends[order], m_win[order], rel_win[order]
     csum = np.cumsum(np.where(rel_win, m_win, 0.0))
     ccount = np.cumsum(rel_win)
     est_win = np.where(ccount > 0, csum / np.maximum(ccount, 1), m_win)
     seen_win = ccount > 0
     # each log sample shows the latest window that had ended by then
-    k = np.searchsorted(t_m[ends], log.t_s + 1e-9, side="right") - 1
+    k = np.searchsorted(t_m[ends], log.t_s + 1e-9, side="right") - 1 if ends.size else np.full(log.n_samples, -1)
     before = k < 0
     kk = np.maximum(k, 0)
-    mass = np.where(before, start_mass, est_win[kk])
+    if ends.size:
+        mass = np.where(before, start_mass, est_win[kk])
+        reliable = ~before & seen_win[kk]
+    else:
+        mass = np.full(log.n_samples, start_mass)
+        reliable = np.zeros(log.n_samples, dtype=bool)
     std = mass * settings.rel_std
-    reliable = ~before & seen_win[kk]
     return EstimateTrace(
         "lstm", log.t_s, mass, std, reliable,
-        info={"network_rate_hz": rate_m, "window_s": n_steps / rate_m, "n_windows": int(ends.size),
-              "reliable_windows": int(rel_win.sum()), "rel_std": settings.rel_std, "rate_hz": log.rate_hz,
-              "masked_samples": int(log.masked.sum())})
+        info={"network_rate_hz": rate_m, "window_s": n_steps / rate_m, "window_start": settings.window_start,
+              "n_windows": int(ends.size), "reliable_windows": int(rel_win.sum()), "rel_std": settings.rel_std,
+              "rate_hz": log.rate_hz, "masked_samples": int(log.masked.sum())})

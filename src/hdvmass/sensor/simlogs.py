@@ -19,7 +19,7 @@ from hdvmass.physics.vehicle import VehicleParams
 from hdvmass.scenarios import generate as gen
 from hdvmass.scenarios.catalogues import CycleTestSpec, SupervisorSpec, build_catalogue
 
-__all__ = ["random_pedal_logs", "wltc_logs"]
+__all__ = ["ramp_logs", "random_pedal_logs", "wltc_logs"]
 
 
 def _run(cat, effects: Effects, seed: int, dt_s: float) -> list[tuple[pd.DataFrame, dict]]:
@@ -53,3 +53,24 @@ def wltc_logs(vehicle: VehicleParams, mass_min_kg: float, load_step_kg: float, n
                          chunk_scenarios=n_loads + 1)
     cat = build_catalogue("sensor_check_wltc", spec, vehicle, np.random.default_rng(seed), dt_s)
     return _run(cat, effects or Effects(), seed + 1, dt_s)[:n_loads]
+
+
+def ramp_logs(vehicle: VehicleParams, masses_kg: Sequence[float], initial_speeds_kph: Sequence[float],
+              initial_pedals_pct: Sequence[float], final_pedals_pct: Sequence[float], ramp_times_s: Sequence[float],
+              duration_s: float, seed: int, sample_rate_hz: float = 100.0, effects: Effects | None = None,
+              dt_s: float = 0.01) -> list[tuple[pd.DataFrame, dict]]:
+    """Top-gear pedal steps and ramps (the thesis 5.2 manoeuvre), one run per combination of the values."""
+    from hdvmass.scenarios.catalogues import EstimatorSpec
+
+    masses = sorted(float(m) for m in masses_kg)
+    if len(masses) > 1 and not np.allclose(np.diff(masses), masses[1] - masses[0]):
+        raise ValueError(f"masses_kg = {masses}: the catalogue takes equally spaced masses")
+    spec = EstimatorSpec(vehicle=vehicle.name, sample_rate_hz=sample_rate_hz, mass_min_kg=masses[0],
+                         ranges_t=((masses[-1] - masses[0]) / 1000.0 or 1e-3,), n_masses=len(masses),
+                         initial_speeds_kph=tuple(initial_speeds_kph), initial_pedals_pct=tuple(initial_pedals_pct),
+                         final_pedals_pct=tuple(final_pedals_pct), ramp_times_s=tuple(ramp_times_s),
+                         duration_s=duration_s, n_validation=0, gear=vehicle.driveline.n_gears,
+                         chunk_scenarios=1000)
+    name = f"sensor_check_R{spec.ranges_t[0]:g}"
+    cat = build_catalogue(name, spec, vehicle, np.random.default_rng(seed), dt_s)
+    return _run(cat, effects or Effects(), seed + 1, dt_s)

@@ -19,24 +19,24 @@ Delay: after sample k the RLS has used the data up to k - h, h being half
 the derivative window (0.25 s at 100 Hz); see :mod:`hdvmass.sensor.batch`.
 
 Seq-to-one networks and state. An estimator network was trained on windows
-of n_steps samples, each from a zero state, and outputs the mass at a
-window's last step. Carrying its recurrent state from sample to sample for
-ever would feed it sequences far longer than any it saw, where its state is
-out of distribution. :class:`LearnedStream` therefore keeps ``n_phases``
-staggered copies of the state; copy p is reset to zero every n_steps
-samples at offset p n_steps / n_phases, so every n_steps / n_phases samples
-one copy has just seen exactly the last n_steps samples from a zero state -
-the training condition - and its output is a valid estimate. Cost: one
-batched step of n_phases states per sample instead of n_steps steps per
-output for a recomputed rolling window. The batch call's windows
-(``hop_s``) are the same windows when hop = n_steps / n_phases.
+of n_steps samples, each from a zero state, each starting at the onset of a
+pedal manoeuvre, and outputs the mass at a window's last step. Carrying its
+recurrent state from sample to sample for ever would feed it sequences far
+longer than any it saw, where its state is out of distribution; a window cut
+at an arbitrary time is out of distribution too (measured: a network with
+2 % error on aligned windows had 16 % on the window 10 s later). So
+:class:`LearnedStream` runs each window exactly as trained - a fresh zero
+state, n_steps samples, the output at the last one - started at pedal
+onsets (default) or staggered every hop; the running windows step together
+as one batch, one step per sample for all of them.
 
 Streaming is causal. The batch path resamples to a network's rate with the
 zero-phase anti-alias filter of :mod:`hdvmass.dataprep.resample`, which
 needs samples from the future; the streaming networks take samples at the
 network's own rate (:class:`LearnedStream`) or average blocks of samples
 down to it (:class:`SupervisedRlsStream`'s supervisor), so their outputs
-follow the batch path closely but not to the last digit.
+follow the batch path closely but not to the last digit. At the network's
+rate, :class:`LearnedStream` reproduces the batch path's windows exactly.
 """
 
 from __future__ import annotations
@@ -240,86 +240,118 @@ class SupervisedRlsStream:
 
 
 class LearnedStream:
-    """A seq-to-one estimator network on samples at its own rate, with staggered zero-state windows.
+    """A seq-to-one estimator network on samples at its own rate, each window from a zero state.
 
-    ``n_phases`` (default: one window ending every second) copies of the
-    recurrent state run side by side; see the module notes. The estimate is
-    the mean of the reliable windows' outputs so far, as in the batch path.
+    Windows start as in the batch path (:class:`hdvmass.sensor.batch.LearnedSettings`):
+    at pedal-manoeuvre onsets (one spare state, started one sample earlier,
+    becomes the new window when an onset is seen, so the window begins at
+    the last steady sample as training windows do) or staggered every hop
+    (``rolling``, see the module notes). All running windows step together
+    as one batch. The estimate is the mean of the reliable windows' outputs
+    so far, as in the batch path.
     """
 
     def __init__(self, vehicle: VehicleParams, estimator: Checkpoint, settings: LearnedSettings,
-                 config: RlsSensorConfig = RlsSensorConfig(), n_phases: int | None = None) -> None:
+                 config: RlsSensorConfig = RlsSensorConfig()) -> None:
         if estimator.input_normaliser is None or estimator.label_normaliser is None:
             raise ConfigError("lstm: the estimator checkpoint carries no input/label normalisation")
         self.settings = settings
-        n = settings.n_steps
-        if n_phases is None:
-            n_phases = max(1, int(round(n / max(1.0, settings.hop_s * settings.rate_hz))))
-        if n % n_phases:
-            raise ConfigError(f"n_phases = {n_phases}: must divide the network's window of {n} steps")
-        self.n_phases, self.hop = n_phases, n // n_phases
         self.features = estimator.feature_names
+        if "speed_mps" not in self.features:
+            raise ConfigError(f"lstm stream: the network's inputs {list(self.features)} lack speed_mps")
+        self.rolling = settings.window_start == "rolling" or "pedal_pct" not in self.features
+        n = settings.n_steps
+        if self.rolling:
+            self.hop = max(1, int(round(settings.hop_s * settings.rate_hz)))
+            self.n_rows = -(-n // self.hop)
+        else:
+            self.n_rows = settings.max_windows + 1  # row 0: the spare window started one sample ago
         self.net = RecurrentStep.from_module(estimator.model)
         self.norm = estimator.input_normaliser
         self.label = estimator.label_normaliser
         crit = config.criteria_for(vehicle)
-        self._gear = crit.gear
-        self._band = crit.speed_band_kph
+        self._gear, self._band = crit.gear, crit.speed_band_kph
+        self._crit_clutch, self._crit_brake = crit.clutch_engaged, crit.no_braking
+        self._i_speed = self.features.index("speed_mps")
+        self._i_pedal = self.features.index("pedal_pct") if "pedal_pct" in self.features else -1
         self.start_mass_kg = float(0.5 * (self.label.x_min[0] + self.label.x_max[0]))
         self.reset()
 
     def reset(self) -> None:
-        self._state = self.net.zero_state(self.n_phases)
+        self._state = self.net.zero_state(self.n_rows)
         self._k = 0
-        # per phase: samples since its reset, whether all were inside the criteria, its first speed
-        self._inside = np.ones(self.n_phases, dtype=bool)
-        self._v0 = np.zeros(self.n_phases)
+        self._start = np.full(self.n_rows, -1, dtype=np.int64)  # -1: free
+        self._inside = np.ones(self.n_rows, dtype=bool)
+        self._v0 = np.zeros(self.n_rows)
+        self._pedal: list[float] = []
         self._sum = 0.0
         self._count = 0
         self._mass = self.start_mass_kg
+        self._any = False
         self.last_window_kg = float("nan")
 
-    def _ok(self, sample: Mapping[str, float]) -> bool:
-        v_kph = float(sample["speed_mps"]) * 3.6
+    def _ok(self, sample: Mapping[str, float], speed: float) -> bool:
+        v_kph = speed * 3.6
         ok = self._band[0] <= v_kph <= self._band[1]
         if self._gear is not None:
-            ok = ok and int(sample.get("gear", -1)) == self._gear
-        if "clutch_engaged" in sample:
+            ok = ok and int(_value(sample, "gear")) == self._gear
+        if self._crit_clutch and "clutch_engaged" in sample:
             ok = ok and bool(sample["clutch_engaged"])
-        if "brake_pct" in sample:
+        if self._crit_brake and "brake_pct" in sample:
             ok = ok and float(sample["brake_pct"]) <= 0.0
         return ok
 
     def update(self, sample: Mapping[str, float]) -> Estimate:
+        from hdvmass.sensor.batch import onset
+
         x = np.array([_value(sample, f) for f in self.features], dtype=np.float32)
-        ok = bool(np.all(np.isfinite(x))) and self._ok(sample)
-        if not np.all(np.isfinite(x)):
+        finite = bool(np.all(np.isfinite(x)))
+        if not finite:
             x = np.nan_to_num(x)
-        n = self.settings.n_steps
-        # phase p restarts at samples k = p hop (mod n)
-        starting = np.flatnonzero(((self._k - np.arange(self.n_phases) * self.hop) % n) == 0)
-        if starting.size:
-            self.net.reset_rows(self._state, starting)
-            self._inside[starting] = True
-            self._v0[starting] = float(sample["speed_mps"])
+        speed = float(x[self._i_speed])
+        ok = finite and self._ok(sample, speed)
+        n, k = self.settings.n_steps, self._k
+        if self.rolling:
+            # row p restarts at samples k = p hop (mod n_rows hop)
+            period = self.n_rows * self.hop
+            starting = np.flatnonzero((k - np.arange(self.n_rows) * self.hop) % period == 0)
+            if starting.size:
+                self.net.reset_rows(self._state, starting)
+                self._start[starting] = k
+                self._inside[starting] = True
+                self._v0[starting] = speed
+        else:
+            q = self.settings.quiet_samples
+            self._pedal.append(float(x[self._i_pedal]))
+            del self._pedal[: max(0, len(self._pedal) - (q + 2))]
+            free = np.flatnonzero(self._start[1:] < 0) + 1
+            if k >= 1 and free.size and onset(np.array(self._pedal), len(self._pedal) - 1, self.settings):
+                slot = int(free[0])
+                self._state[0][:, slot] = self._state[0][:, 0]
+                self._state[1][:, slot] = self._state[1][:, 0]
+                self._start[slot], self._inside[slot], self._v0[slot] = k - 1, self._inside[0], self._v0[0]
+            # the spare window starts afresh at this sample
+            self.net.reset_rows(self._state, np.array([0]))
+            self._start[0], self._inside[0], self._v0[0] = k, True, speed
         self._inside &= ok
-        z = np.broadcast_to(self.norm.transform(x[None]), (self.n_phases, x.size))
+        z = np.broadcast_to(self.norm.transform(x[None]), (self.n_rows, x.size))
         out, self._state = self.net.step(z, self._state)
-        finishing = ((self._k - np.arange(self.n_phases) * self.hop) % n) == n - 1
-        finishing &= self._k >= n - 1
-        reliable = self._count > 0
-        if finishing.any():
-            p = int(np.flatnonzero(finishing)[0])
-            m = float(self.label.inverse(np.array([out[p]], dtype=np.float64))[0])
+        active = np.flatnonzero((self._start >= 0) & (k - self._start == n - 1))
+        if not self.rolling:
+            active = active[active > 0]
+        for row in active[np.argsort(self._start[active])]:
+            m = float(self.label.inverse(np.array([out[row]], dtype=np.float64))[0])
             self.last_window_kg = m
-            accel = (float(sample["speed_mps"]) - self._v0[p]) / ((n - 1) / self.settings.rate_hz)
-            if self._inside[p] and accel >= self.settings.accel_min_mps2:
+            accel = (speed - self._v0[row]) / ((n - 1) / self.settings.rate_hz)
+            if self._inside[row] and accel >= self.settings.accel_min_mps2:
                 self._sum += m
                 self._count += 1
             self._mass = self._sum / self._count if self._count else m
-            reliable = self._count > 0
+            self._any = True
+            if not self.rolling:
+                self._start[row] = -1
         self._k += 1
-        return Estimate(self._mass, self._mass * self.settings.rel_std, reliable)
+        return Estimate(self._mass, self._mass * self.settings.rel_std, self._count > 0)
 
 
 def run_stream(estimator: StreamingEstimator, rows: Sequence[Mapping[str, float]]) -> np.ndarray:

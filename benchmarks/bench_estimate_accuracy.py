@@ -1,0 +1,196 @@
+"""Accuracy and calibration of the virtual load sensor on simulated logs it never saw.
+
+Generates new logs with the project's simulator (masses off every training
+grid, cycles the networks were not trained on), runs the CLI
+(``hdvmass estimate``, in process) on each, and reports per method:
+
+* the final estimate's error |m_hat - m| / m: how many runs, share within
+  the target (3 % supervised RLS and RLS, 5 % LSTM), mean / median / p90 / max;
+* the same after removing the run's torque gain error g (m_hat ~ m (1 + g),
+  the floor no torque-based estimator can beat; DESIGN section 5);
+* coverage: share of runs whose true mass lies in final estimate +- 2 std,
+  and share of reliable samples (second half of each log) inside +- 2 std.
+
+Log sets:
+* ``random_pedal``: top-gear press-and-release driving (thesis 4.3 cycle),
+  60-90 km/h, other hold times than in training, 900 s, new masses;
+* ``wltc``: WLTC class 2 cut at the top speed (thesis 5.2), whole cycle, new masses;
+* ``ramps``: top-gear pedal steps and ramps, 20 s (the thesis 5.2 manoeuvre)
+  with initial speeds, pedals, ramp times and masses off the training grid,
+  inside the estimator's training mass range.
+
+RLS methods run on random_pedal and wltc, the LSTM on ramps and wltc.
+
+    python benchmarks/bench_estimate_accuracy.py --models models
+    python benchmarks/bench_estimate_accuracy.py --supervisor models/supervisor/supervisor.pt \
+        --estimator models/estimators/estimator_N4.pt
+
+writes ``reports/virtual_sensor.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import json
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import torch
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src"))
+
+from hdvmass.cli import main as cli_main  # noqa: E402
+from hdvmass.physics.vehicle import VehicleParams  # noqa: E402
+from hdvmass.sensor.simlogs import ramp_logs, random_pedal_logs, wltc_logs  # noqa: E402
+
+TARGET_PCT = {"rls": 3.0, "supervised-rls": 3.0, "lstm": 5.0}
+
+
+def _find(models: Path | None, explicit: Path | None, pattern: str) -> Path | None:
+    if explicit is not None:
+        return explicit
+    if models is None:
+        return None
+    found = sorted(models.rglob(pattern))
+    return found[0] if found else None
+
+
+def _stats(err_pct: np.ndarray, target: float) -> dict:
+    a = np.abs(err_pct)
+    return {"n_runs": int(a.size), f"share_within_{target:g}_pct": float(np.mean(a <= target)),
+            "mean_abs_pct": float(a.mean()), "median_abs_pct": float(np.median(a)),
+            "p90_abs_pct": float(np.percentile(a, 90)), "max_abs_pct": float(a.max()),
+            "mean_signed_pct": float(np.mean(err_pct)), "std_signed_pct": float(np.std(err_pct))}
+
+
+def run_method(method: str, logs: list[tuple[pd.DataFrame, dict]], tmp: Path, model: Path | None,
+               only_reliable: bool = False) -> dict:
+    rows = []
+    per_sample_in, per_sample_n = 0, 0
+    for i, (df, sc) in enumerate(logs):
+        log = tmp / f"log_{i}.parquet"
+        df.drop(columns=[c for c in df.columns if c.startswith("true_")]).to_parquet(log, index=False)
+        out = tmp / f"est_{method}_{i}.parquet"
+        argv = ["estimate", str(log), "--vehicle", "truck", "--method", method, "--out", str(out)]
+        if model is not None:
+            argv += ["--model", str(model)]
+        with contextlib.redirect_stdout(io.StringIO()):
+            code = cli_main(argv)
+        if code != 0:
+            raise RuntimeError(f"{method} on log {i}: exit {code}")
+        est = pd.read_parquet(out)
+        m = float(sc["mass_kg"])
+        last = est.iloc[-1]
+        g = float(sc["torque_gain_error"])
+        rows.append({"mass_kg": m, "final_mass_kg": float(last["mass_kg"]), "final_std_kg": float(last["mass_std_kg"]),
+                     "final_reliable": bool(last["reliable"]), "gain_error": g,
+                     "reliable_share": float(est["reliable"].mean())})
+        half = est.iloc[len(est) // 2:]
+        rel = half[half["reliable"]]
+        per_sample_in += int((np.abs(rel["mass_kg"] - m) <= 2 * rel["mass_std_kg"]).sum())
+        per_sample_n += len(rel)
+    t = pd.DataFrame(rows)
+    if only_reliable:
+        t = t[t["final_reliable"]]
+    if t.empty:
+        return {"n_runs": 0, "note": "no run ended with a reliable estimate"}
+    err = 100 * (t["final_mass_kg"] - t["mass_kg"]) / t["mass_kg"]
+    # m_hat ~ m (1 + g): what is left after the torque gain error every torque-based estimator inherits
+    err_floor = 100 * (t["final_mass_kg"] / (t["mass_kg"] * (1 + t["gain_error"])) - 1)
+    inside = np.abs(t["final_mass_kg"] - t["mass_kg"]) <= 2 * t["final_std_kg"]
+    target = TARGET_PCT[method]
+    return {
+        "final_error": _stats(err.to_numpy(), target),
+        "final_error_gain_removed": _stats(err_floor.to_numpy(), target),
+        "gain_error_abs_mean_pct": float(100 * t["gain_error"].abs().mean()),
+        "coverage_2std_final": float(inside.mean()),
+        "coverage_2std_reliable_samples_second_half": (per_sample_in / per_sample_n) if per_sample_n else None,
+        "mean_final_rel_std_pct": float(100 * (t["final_std_kg"] / t["final_mass_kg"]).mean()),
+        "share_runs_final_reliable": float(t["final_reliable"].mean()),
+        "mean_reliable_share": float(t["reliable_share"].mean()),
+        "runs_excluded_not_reliable": int(len(rows) - len(t)),
+        "runs": t.round(4).to_dict(orient="records"),
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--models", type=Path, default=ROOT / "models",
+                    help="folder searched for supervisor*.pt and estimator_N4.pt (dvc repro's models/)")
+    ap.add_argument("--supervisor", type=Path, default=None)
+    ap.add_argument("--estimator", type=Path, default=None)
+    ap.add_argument("--out", type=Path, default=ROOT / "reports" / "virtual_sensor.json")
+    ap.add_argument("--n-pedal", type=int, default=24, help="random-pedal runs")
+    ap.add_argument("--n-wltc", type=int, default=8, help="WLTC runs")
+    ap.add_argument("--duration-s", type=float, default=900.0)
+    ap.add_argument("--seed", type=int, default=20251215)
+    args = ap.parse_args(argv)
+    torch.set_num_threads(1)
+    t0 = time.perf_counter()
+    veh = VehicleParams.from_dict(yaml.safe_load((ROOT / "conf" / "vehicle" / "truck.yaml").read_text()))
+    supervisor = _find(args.models, args.supervisor, "supervisor*.pt")
+    estimator = _find(args.models, args.estimator, "estimator_N4.pt")
+    rng = np.random.default_rng(args.seed)
+    # masses off every training grid (supervisor 12 t or 7-13 t in 500 kg steps, estimator 6.8 + k 0.5 t)
+    m_pedal = np.round(rng.uniform(7050.0, 12450.0, args.n_pedal), 0)
+    pedal_logs = []
+    for i, m in enumerate(m_pedal):
+        pedal_logs += random_pedal_logs(veh, [float(m)], args.duration_s, seed=args.seed + 10 * i,
+                                        speed_band_kph=(62.0, 92.0), hold_s=(1.5, 11.0))
+    w_step = 530.0
+    wltc = wltc_logs(veh, 7130.0, w_step, args.n_wltc, seed=args.seed + 7, cycle_start_s=0.0)
+    result: dict = {"vehicle": veh.name, "seed": args.seed, "torque_gain_error_std": veh.sensors.torque_gain_error_std,
+                    "models": {"supervisor": str(supervisor) if supervisor else None,
+                               "estimator": str(estimator) if estimator else None},
+                    "log_sets": {"random_pedal": {"n": len(pedal_logs), "duration_s": args.duration_s,
+                                                  "masses_kg": m_pedal.tolist()},
+                                 "wltc": {"n": len(wltc), "masses_kg": [7130.0 + w_step * i for i in range(len(wltc))]}},
+                    "methods": {}}
+    with tempfile.TemporaryDirectory(prefix="hdvmass-vls-") as tmp:
+        tmp_path = Path(tmp)
+        res = result["methods"]
+        res["rls"] = {"random_pedal": run_method("rls", pedal_logs, tmp_path, None),
+                      "wltc": run_method("rls", wltc, tmp_path, None)}
+        if supervisor is not None:
+            res["supervised-rls"] = {"random_pedal": run_method("supervised-rls", pedal_logs, tmp_path, supervisor),
+                                     "wltc": run_method("supervised-rls", wltc, tmp_path, supervisor)}
+        if estimator is not None:
+            ck = torch.load(estimator, map_location="cpu", weights_only=True)
+            lo, hi = ck["label_normaliser"]["x_min"][0], ck["label_normaliser"]["x_max"][0]
+            span = hi - lo
+            masses = [lo + span * f for f in (0.07, 0.31, 0.55, 0.79)]
+            ramps = ramp_logs(veh, masses, (65.0, 75.0, 85.0), (0.0, 100.0), (35.0, 65.0, 85.0), (1.5, 3.0), 20.0,
+                              seed=args.seed + 3)
+            result["log_sets"]["ramps"] = {"n": len(ramps), "duration_s": 20.0, "masses_kg": masses}
+            wltc_in = [lw for lw in wltc if lo <= lw[1]["mass_kg"] <= hi]
+            res["lstm"] = {"ramps_reliable": run_method("lstm", ramps, tmp_path, estimator, only_reliable=True),
+                           "wltc_in_range": run_method("lstm", wltc_in, tmp_path, estimator)}
+    result["wall_s"] = round(time.perf_counter() - t0, 1)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(result, indent=1) + "\n")
+    for method, sets in result["methods"].items():
+        for name, r in sets.items():
+            if "final_error" not in r:
+                print(f"{method:15s} {name:15s} {r.get('note')}")
+                continue
+            fe, fg = r["final_error"], r["final_error_gain_removed"]
+            tgt = TARGET_PCT[method]
+            print(f"{method:15s} {name:15s} runs {fe['n_runs']:3d}  within {tgt:g} %: {fe[f'share_within_{tgt:g}_pct']:.2f}"
+                  f"  |err| mean {fe['mean_abs_pct']:.2f} median {fe['median_abs_pct']:.2f} p90 {fe['p90_abs_pct']:.2f}"
+                  f" max {fe['max_abs_pct']:.2f} %  (gain removed: mean {fg['mean_abs_pct']:.2f} max"
+                  f" {fg['max_abs_pct']:.2f} %)  coverage +-2 std: final {r['coverage_2std_final']:.2f}"
+                  f", samples {r['coverage_2std_reliable_samples_second_half'] or float('nan'):.2f}")
+    print(f"wrote {args.out} in {result['wall_s']} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
