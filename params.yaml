@@ -479,6 +479,7 @@ effects:
   accel_gravity_coupling: true
 supervisor:
   rate_hz: 10
+  n_jobs: 2
   net:
     cell: lstm
     hidden_units: 8

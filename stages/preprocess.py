@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from hdvmass.cli import run_user_command
+from hdvmass.errors import run_user_command
 from hdvmass.config import load_params
 from hdvmass.io.preprocess import preprocess_all
 

@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from hdvmass.cli import run_user_command
+from hdvmass.errors import run_user_command
 from hdvmass.config import load_params
 from hdvmass.io.train_supervisor import train_all
 
@@ -18,11 +18,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--raw", type=Path, required=True, help="raw datasets (the WLTC 12 t run)")
     ap.add_argument("--models", type=Path, required=True)
     ap.add_argument("--metrics", type=Path, required=True)
-    ap.add_argument("--figures", type=Path, required=True)
     args = ap.parse_args(argv)
 
     def work() -> None:
-        res = train_all(load_params(args.params), args.labelled, args.raw, args.models, args.metrics, args.figures)
+        res = train_all(load_params(args.params), args.labelled, args.raw, args.models, args.metrics)
         for v, r in res.items():
             print(f"{v}: test accuracy {r['test']['accuracy']:.4f} precision {r['test']['precision']:.4f}; "
                   f"unseen-mass precision {r['unseen_masses']['precision']:.4f}; "

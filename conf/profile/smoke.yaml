@@ -37,7 +37,7 @@ datasets:
     vehicle: truck
     sample_rate_hz: 100
     mass_min_kg: 6800
-    ranges_t: [1, 4]
+    ranges_t: [1, 2, 3, 4]
     n_masses: 3
     initial_speeds_kph: [60, 80]
     initial_pedals_pct: [0, 100]

@@ -2,6 +2,7 @@
 # Thesis schedule: Adam 0.002, -1 % every 100 epochs, batch 160 (full batch), 500 epochs at 100 Hz on an
 # A100. Here: 10 Hz (anti-aliased), mini-batches of 16, Adam 0.005 and early stopping, to fit 2 CPU cores.
 rate_hz: 10
+n_jobs: 2                   # variants trained side by side (processes, one torch thread each)
 net:
   cell: lstm
   hidden_units: 8

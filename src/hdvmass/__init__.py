@@ -1,0 +1,1 @@
+"""hdvmass: mass estimation for heavy-duty vehicles from CAN signals."""

@@ -5,19 +5,8 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
-from typing import Callable
 
-from hdvmass.errors import HdvmassError
-
-
-def run_user_command(work: Callable[[], object]) -> int:
-    """Run ``work``; a user error prints one clear line and exits 2, never a traceback."""
-    try:
-        work()
-    except HdvmassError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    return 0
+from hdvmass.errors import HdvmassError, run_user_command  # noqa: F401  (re-exported)
 
 
 def main(argv: list[str] | None = None) -> int:

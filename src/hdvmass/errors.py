@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import sys
+from collections.abc import Callable
+
 from pydantic import ValidationError
 
 
@@ -29,3 +32,17 @@ def format_validation_error(exc: ValidationError, prefix: str = "") -> str:
         else:
             lines.append(f"{prefix}{key} = {value!r}: {msg}")
     return "\n".join(lines)
+
+
+def run_user_command(work: Callable[[], object]) -> int:
+    """Run ``work``; a user error prints one clear line and exits 2, never a traceback.
+
+    Shared by the CLI and the stage scripts (which import it from here so that
+    a stage does not depend on every CLI command's module).
+    """
+    try:
+        work()
+    except HdvmassError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    return 0

@@ -1,0 +1,1 @@
+"""Evaluation: realism checks, figures, the thesis comparison."""

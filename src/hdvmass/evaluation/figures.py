@@ -16,7 +16,7 @@ def supervisor_figures(out_dir: Path, variant: str, history, x_test, y_test, p_t
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = []
     # figure 4.4: training and validation accuracy (and loss)
-    h = history.to_dict()
+    h = history if isinstance(history, dict) else history.to_dict()
     fig, ax = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
     ax[0].plot(h["epoch"], np.array(h["train_accuracy"]) * 100, label="training")
     ax[0].plot(h["epoch"], np.array(h["val_accuracy"]) * 100, label="validation")

@@ -1,0 +1,1 @@
+"""The edges: files, MLflow and the stages' logic around the pure core."""

@@ -221,7 +221,8 @@ def train_network(
             torch_threads=int(torch.get_num_threads()),
         )
         extra = {"name": spec.name, "dataset": spec.dataset, "spec": spec.to_params(),
-                 "metrics": {k: v for k, v in summary.items() if k != "wall_s"}}
+                 "metrics": {k: v for k, v in summary.items() if k != "wall_s"},
+                 "history": result.history.to_dict()}
 
         def save(target) -> None:
             save_checkpoint(target, result.model, vehicle=spec.vehicle, feature_names=spec.features,

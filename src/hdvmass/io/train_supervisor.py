@@ -50,84 +50,121 @@ def choose_threshold(proba: np.ndarray, y: np.ndarray, target_precision: float) 
 
 
 def train_all(params: dict[str, Any], labelled_dir: Path, raw_dir: Path, models_dir: Path, metrics_path: Path,
-              figures_dir: Path) -> dict[str, Any]:
+              figures_dir: Path | None = None) -> dict[str, Any]:
+    """Train every variant (``supervisor.n_jobs`` side by side); write checkpoints and the metrics.
+
+    Figures go to ``figures_dir`` when given; in the pipeline the `evaluate`
+    stage draws them from the checkpoints (one stage owns reports/figures).
+    """
     sp = params.get("supervisor")
     if not isinstance(sp, dict):
         raise ConfigError("params: required key 'supervisor' is missing")
-    torch.set_flush_denormal(True)
-    net_cfg = NetConfig.from_dict(dict(sp["net"]))
-    rate = float(sp["rate_hz"])
-    tracking.ensure_database()
-    results: dict[str, Any] = {}
-    wltc = _wltc_run(params, raw_dir)
-    unseen_table, unseen_meta = read_dataset(labelled_dir / f"{sp['unseen_dataset']}.parquet")
-    models_dir.mkdir(parents=True, exist_ok=True)
-    figures_dir.mkdir(parents=True, exist_ok=True)
+    n_jobs = sp.get("n_jobs", 1)
+    if isinstance(n_jobs, bool) or not isinstance(n_jobs, int) or n_jobs < 1:
+        raise ConfigError(f"supervisor.n_jobs = {n_jobs!r} is invalid: must be an integer >= 1")
+    NetConfig.from_dict(dict(sp["net"]))  # configuration errors before any work
+    TrainConfig.from_dict(dict(sp["train"]))
     for variant, vcfg in sp["variants"].items():
-        inputs = list(vcfg["inputs"])
-        table, meta = read_dataset(labelled_dir / f"{vcfg['train_dataset']}.parquet")
-        rate_in = float(meta["sample_rate_hz"])
-        norm = normaliser_from_stats(meta["normalisation"], inputs)
-        arr = supervisor_arrays(table, inputs, rate_in, rate)
-        split = arr.windows["split"].to_numpy()
-        empty = [s for s in ("train", "val", "test") if not (split == s).any()]
-        if empty:
-            raise ConfigError(f"{vcfg['train_dataset']}: no {empty} windows; lengthen the runs or change rls.split")
-        xs = {s: norm.transform(arr.x[split == s]) for s in ("train", "val", "test")}
-        ys = {s: arr.y[split == s] for s in ("train", "val", "test")}
-        net = NetConfig.from_dict({**net_cfg.to_dict(), "n_inputs": len(inputs)})
-        train_cfg = TrainConfig.from_dict(dict(sp["train"]))
-        run_params = {"variant": variant, "inputs": inputs, "train_dataset": vcfg["train_dataset"], "rate_hz": rate,
-                      "net": net.to_dict(), "train": train_cfg.to_dict(), "profile": params.get("profile")}
-        t0 = time.perf_counter()
-        with tracking.training_run(EXPERIMENT, f"supervisor_{variant}", run_params) as run:
-            res = train_supervisor(xs["train"], ys["train"], xs["val"], ys["val"], net=net, config=train_cfg,
-                                   on_epoch=run.log_epoch)
-            train_s = time.perf_counter() - t0
-            thr = choose_threshold(predict(res.model, xs["val"]), ys["val"], float(sp["target_precision"]))
-            test = _scores(predict(res.model, xs["test"]), ys["test"], thr)
-            ux = supervisor_arrays(unseen_table, inputs, float(unseen_meta["sample_rate_hz"]), rate)
-            unseen_p = predict(res.model, norm.transform(ux.x))
-            unseen = _scores(unseen_p, ux.y, thr)
-            per_mass = {f"{m:.0f}": _scores(unseen_p[ux.windows["mass_kg"].to_numpy() == m],
-                                            ux.y[ux.windows["mass_kg"].to_numpy() == m], thr)
-                        for m in np.unique(ux.windows["mass_kg"].to_numpy())}
-            wltc_metrics, wltc_trace = _supervised_wltc(res.model, norm, inputs, wltc, rate, thr, sp, params)
-            ckpt = models_dir / ("supervisor.pt" if variant == "thesis" else f"supervisor_{variant}.pt")
-            save_checkpoint(ckpt, res.model, vehicle=meta["vehicle"]["name"], feature_names=inputs,
-                            input_normaliser=norm,
-                            extra={"kind_detail": f"supervisor/{variant}", "rate_hz": rate, "threshold": thr})
-            # a stored checkpoint must load without running code from the file
-            load_checkpoint(ckpt, expected_kind="supervisor", expected_vehicle=meta["vehicle"]["name"],
-                            expected_feature_names=inputs)
-            final = {"test_accuracy": test["accuracy"], "test_precision": test["precision"],
-                     "test_recall": test["recall"], "unseen_mass_precision": unseen["precision"],
-                     "unseen_mass_accuracy": unseen["accuracy"], "threshold": thr, "train_s": train_s,
-                     **{f"wltc_{k}": v for k, v in wltc_metrics.items()}}
-            run.log_final(final)
-            run.log_model_file(ckpt)
-        results[variant] = {
-            "train_dataset": vcfg["train_dataset"], "inputs": inputs, "threshold": thr,
-            "test": test, "unseen_masses": unseen, "unseen_by_mass": per_mass, "wltc_12t": wltc_metrics,
-            "epochs": len(res.history), "best_epoch": res.best_epoch, "train_s": round(train_s, 1),
-            "params_thesis": parameter_count_thesis(net), "params_torch": parameter_count_torch(res.model),
-            "windows": {s: int((split == s).sum()) for s in ("train", "val", "test")},
-        }
-        from hdvmass.evaluation.figures import supervisor_figures
+        path = labelled_dir / f"{vcfg['train_dataset']}.parquet"
+        if not path.exists():
+            raise ConfigError(f"supervisor.variants.{variant}.train_dataset: {path} does not exist")
+    tracking.ensure_database()  # before parallel jobs: SQLite schema migrations race
+    wltc = wltc_run(params, raw_dir)
+    models_dir.mkdir(parents=True, exist_ok=True)
+    if figures_dir is not None:
+        figures_dir.mkdir(parents=True, exist_ok=True)
+    jobs = [(params, variant, labelled_dir, models_dir, figures_dir, wltc) for variant in sp["variants"]]
+    n_jobs = min(n_jobs, len(jobs))
+    if n_jobs == 1:
+        done = [_train_variant(j) for j in jobs]
+    else:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
 
-        supervisor_figures(figures_dir, variant, res.history, xs["test"], ys["test"], predict(res.model, xs["test"]),
-                           arr, norm, inputs, thr, wltc_trace)
+        # spawn: a fresh interpreter per worker, no forked torch/MLflow state
+        with ProcessPoolExecutor(max_workers=n_jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
+            done = list(pool.map(_train_variant, jobs))
+    results = dict(done)
     metrics_path.parent.mkdir(parents=True, exist_ok=True)
     metrics_path.write_text(json.dumps(results, indent=2, default=float) + "\n")
     return results
 
 
-def _scores(proba: np.ndarray, y: np.ndarray, thr: float) -> dict[str, float]:
+def _train_variant(job: tuple) -> tuple[str, dict[str, Any]]:
+    """One supervisor variant: train, threshold, test, unseen masses, WLTC, checkpoint, figures."""
+    params, variant, labelled_dir, models_dir, figures_dir, wltc = job
+    sp = params["supervisor"]
+    vcfg = sp["variants"][variant]
+    torch.set_flush_denormal(True)
+    net_cfg = NetConfig.from_dict(dict(sp["net"]))
+    rate = float(sp["rate_hz"])
+    unseen_table, unseen_meta = read_dataset(labelled_dir / f"{sp['unseen_dataset']}.parquet")
+    inputs = list(vcfg["inputs"])
+    table, meta = read_dataset(labelled_dir / f"{vcfg['train_dataset']}.parquet")
+    rate_in = float(meta["sample_rate_hz"])
+    norm = normaliser_from_stats(meta["normalisation"], inputs)
+    arr = supervisor_arrays(table, inputs, rate_in, rate)
+    split = arr.windows["split"].to_numpy()
+    empty = [s for s in ("train", "val", "test") if not (split == s).any()]
+    if empty:
+        raise ConfigError(f"{vcfg['train_dataset']}: no {empty} windows; lengthen the runs or change rls.split")
+    xs = {s: norm.transform(arr.x[split == s]) for s in ("train", "val", "test")}
+    ys = {s: arr.y[split == s] for s in ("train", "val", "test")}
+    net = NetConfig.from_dict({**net_cfg.to_dict(), "n_inputs": len(inputs)})
+    train_cfg = TrainConfig.from_dict(dict(sp["train"]))
+    run_params = {"variant": variant, "inputs": inputs, "train_dataset": vcfg["train_dataset"], "rate_hz": rate,
+                  "net": net.to_dict(), "train": train_cfg.to_dict(), "profile": params.get("profile")}
+    t0 = time.perf_counter()
+    with tracking.training_run(EXPERIMENT, f"supervisor_{variant}", run_params) as run:
+        res = train_supervisor(xs["train"], ys["train"], xs["val"], ys["val"], net=net, config=train_cfg,
+                               on_epoch=run.log_epoch)
+        train_s = time.perf_counter() - t0
+        thr = choose_threshold(predict(res.model, xs["val"]), ys["val"], float(sp["target_precision"]))
+        test = scores(predict(res.model, xs["test"]), ys["test"], thr)
+        ux = supervisor_arrays(unseen_table, inputs, float(unseen_meta["sample_rate_hz"]), rate)
+        unseen_p = predict(res.model, norm.transform(ux.x))
+        unseen = scores(unseen_p, ux.y, thr)
+        per_mass = {f"{m:.0f}": scores(unseen_p[ux.windows["mass_kg"].to_numpy() == m],
+                                        ux.y[ux.windows["mass_kg"].to_numpy() == m], thr)
+                    for m in np.unique(ux.windows["mass_kg"].to_numpy())}
+        wltc_metrics, wltc_trace = supervised_wltc(res.model, norm, inputs, wltc, rate, thr, sp, params)
+        ckpt = models_dir / ("supervisor.pt" if variant == "thesis" else f"supervisor_{variant}.pt")
+        save_checkpoint(ckpt, res.model, vehicle=meta["vehicle"]["name"], feature_names=inputs,
+                        input_normaliser=norm,
+                        extra={"kind_detail": f"supervisor/{variant}", "variant": variant, "rate_hz": rate,
+                               "threshold": thr, "train_dataset": vcfg["train_dataset"],
+                               "history": res.history.to_dict(), "best_epoch": int(res.best_epoch)})
+        # a stored checkpoint must load without running code from the file
+        load_checkpoint(ckpt, expected_kind="supervisor", expected_vehicle=meta["vehicle"]["name"],
+                        expected_feature_names=inputs)
+        final = {"test_accuracy": test["accuracy"], "test_precision": test["precision"],
+                 "test_recall": test["recall"], "unseen_mass_precision": unseen["precision"],
+                 "unseen_mass_accuracy": unseen["accuracy"], "threshold": thr, "train_s": train_s,
+                 **{f"wltc_{k}": v for k, v in wltc_metrics.items()}}
+        run.log_final(final)
+        run.log_model_file(ckpt)
+    result = {
+        "train_dataset": vcfg["train_dataset"], "inputs": inputs, "threshold": thr,
+        "test": test, "unseen_masses": unseen, "unseen_by_mass": per_mass, "wltc_12t": wltc_metrics,
+        "epochs": len(res.history), "best_epoch": res.best_epoch, "train_s": round(train_s, 1),
+        "params_thesis": parameter_count_thesis(net), "params_torch": parameter_count_torch(res.model),
+        "windows": {s: int((split == s).sum()) for s in ("train", "val", "test")},
+    }
+    if figures_dir is None:
+        return variant, result
+    from hdvmass.evaluation.figures import supervisor_figures
+
+    supervisor_figures(figures_dir, variant, res.history, xs["test"], ys["test"], predict(res.model, xs["test"]),
+                       arr, norm, inputs, thr, wltc_trace)
+    return variant, result
+
+
+def scores(proba: np.ndarray, y: np.ndarray, thr: float) -> dict[str, float]:
     m = binary_metrics(y.ravel() > 0.5, proba.ravel() >= thr)
     return {k: float(m[k]) for k in ("accuracy", "precision", "recall")} | {"share_label_1": float(y.mean())}
 
 
-def _wltc_run(params: dict[str, Any], raw_dir: Path) -> dict[str, Any]:
+def wltc_run(params: dict[str, Any], raw_dir: Path) -> dict[str, Any]:
     """The whole WLTC class 2 run at 12 t (thesis figure 4.6) with its RLS estimate and features."""
     sp = params["supervisor"]
     df, meta = read_dataset(raw_dir / f"{sp['wltc_dataset']}.parquet")
@@ -146,7 +183,7 @@ def _wltc_run(params: dict[str, Any], raw_dir: Path) -> dict[str, Any]:
     return {"signals": w, "rate_hz": rate, "mass_kg": float(run["mass_kg"].iloc[0])}
 
 
-def _supervised_wltc(model, norm, inputs, wltc, rate_out, thr, sp, params) -> tuple[dict[str, float], dict]:
+def supervised_wltc(model, norm, inputs, wltc, rate_out, thr, sp, params) -> tuple[dict[str, float], dict]:
     from hdvmass.dataprep.resample import resample_continuous
 
     w, rate_in, m_true = wltc["signals"], wltc["rate_hz"], wltc["mass_kg"]

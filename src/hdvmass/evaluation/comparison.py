@@ -1,0 +1,62 @@
+"""`reports/thesis_comparison.md`: each number the thesis reports beside ours."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+from hdvmass.evaluation.thesis_values import THESIS_VALUES, ThesisValue
+
+
+def lookup(metrics: Mapping[str, Any], dotted: str) -> float | None:
+    """``metrics["a"]["b"]`` for ``"a.b"``; None when a level is missing (a network the profile lacks)."""
+    node: Any = metrics
+    for part in dotted.split("."):
+        if not isinstance(node, Mapping) or part not in node:
+            return None
+        node = node[part]
+    return float(node) if isinstance(node, (int, float)) and not isinstance(node, bool) else None
+
+
+def _fmt(value: float, unit: str) -> str:
+    if not math.isfinite(value):
+        return "n/a"
+    return f"{value:.0f}" if unit == "" else f"{value:.2f} {unit}"
+
+
+def comparison_rows(metrics: Mapping[str, Any], values: tuple[ThesisValue, ...] = THESIS_VALUES) -> list[dict[str, str]]:
+    rows = []
+    for tv in values:
+        ours = lookup(metrics, tv.metric)
+        thesis = ("< " if tv.relation == "<" else "~ " if tv.relation == "~" else "") + _fmt(tv.value, tv.unit)
+        if ours is None:
+            rows.append({"quantity": tv.quantity, "source": tv.source, "thesis": thesis, "ours": "not run",
+                         "difference": "", "metric": tv.metric})
+            continue
+        o = ours * tv.scale
+        if tv.relation == "<":
+            diff = "meets the bound" if o < tv.value else f"misses by {o - tv.value:.2f} pp"
+        else:
+            d = o - tv.value
+            diff = ("+" if d >= 0 else "") + (f"{d:.0f}" if tv.unit == "" else f"{d:.2f} {'pp' if tv.unit == '%' else tv.unit}")
+        rows.append({"quantity": tv.quantity, "source": tv.source, "thesis": thesis, "ours": _fmt(o, tv.unit),
+                     "difference": diff, "metric": tv.metric})
+    return rows
+
+
+def comparison_markdown(metrics: Mapping[str, Any], profile: str) -> str:
+    lines = [
+        "# Thesis comparison",
+        "",
+        f"Written by the `evaluate` stage (profile `{profile}`) from `reports/metrics.json`; the thesis's values",
+        "are from chapters 4-5 (`hdvmass.evaluation.thesis_values`). pp: percentage points. A `<` value is a",
+        "bound the thesis states for every case; ours is the worst case.",
+        "",
+        "| quantity | thesis | ours | difference | thesis source | metric |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in comparison_rows(metrics):
+        lines.append(f"| {r['quantity']} | {r['thesis']} | {r['ours']} | {r['difference']} | {r['source']} | "
+                     f"`{r['metric']}` |")
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,46 @@
+"""The evaluate stage's pure parts: the thesis comparison and the metrics layout."""
+
+from __future__ import annotations
+
+from hdvmass.evaluation.comparison import comparison_markdown, comparison_rows, lookup
+from hdvmass.evaluation.thesis_values import THESIS_VALUES, ThesisValue
+from hdvmass.io.evaluate import headline_metrics
+
+
+def test_lookup_follows_dotted_keys_and_misses_softly():
+    m = {"estimator": {"N1": {"t1_t4_max_abs_pct_err": 4.2}}, "flag": True}
+    assert lookup(m, "estimator.N1.t1_t4_max_abs_pct_err") == 4.2
+    assert lookup(m, "estimator.N2.t1_t4_max_abs_pct_err") is None
+    assert lookup(m, "flag") is None  # not a number
+
+
+def test_rows_compare_values_and_bounds():
+    values = (
+        ThesisValue("acc", "s.acc", 93.35, "%", "=", "4.4", scale=100.0),
+        ThesisValue("bound met", "e.a", 5.0, "%", "<", "5.3"),
+        ThesisValue("bound missed", "e.b", 5.0, "%", "<", "5.3"),
+        ThesisValue("absent", "e.c", 5.0, "%", "<", "5.3"),
+    )
+    rows = comparison_rows({"s": {"acc": 0.95}, "e": {"a": 4.99, "b": 7.5}}, values)
+    assert rows[0]["ours"] == "95.00 %" and rows[0]["difference"] == "+1.65 pp"
+    assert rows[1]["difference"] == "meets the bound"
+    assert rows[2]["difference"] == "misses by 2.50 pp"
+    assert rows[3]["ours"] == "not run"
+
+
+def test_every_thesis_value_names_a_metric_the_stage_writes():
+    sup = {"test": {"accuracy": 0.9, "precision": 0.9, "recall": 0.9},
+           "unseen_masses": {"accuracy": 0.5, "precision": 0.5, "recall": 0.1}, "threshold": 0.5,
+           "wltc_12t": {"supervised_max_abs_pct_err_reliable": 3.0, "reliable_share": 0.2,
+                        "supervised_final_abs_pct_err": 1.0, "rls_final_abs_pct_err": 2.0,
+                        "rls_mean_abs_pct_err": 4.0}}
+    est = {f"N{i}": {"t1_t4_max_abs_pct_err": 1.0, "t1_t4_mean_abs_pct_err": 1.0, "t5_t6_mean_abs_pct_err": 1.0,
+                     "parameter_count_thesis": 3569, "segments": {"T1": {}}} for i in range(1, 5)}
+    est["bus"] = {"train_pct_err": 1.0, "val_pct_err": 1.0, "test_mean_abs_pct_err": 1.0,
+                  "parameter_count_thesis": 3286}
+    metrics = headline_metrics({"thesis": sup, "multi_mass": sup}, est)
+    assert "segments" not in metrics["estimator"]["N1"]  # nested details stay in evaluate_details.json
+    for tv in THESIS_VALUES:
+        assert lookup(metrics, tv.metric) is not None, tv.metric
+    md = comparison_markdown(metrics, "test")
+    assert md.count("\n| ") == len(THESIS_VALUES) + 1
