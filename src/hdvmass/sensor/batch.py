@@ -203,6 +203,12 @@ class SupervisorSettings:
                             f"the train_supervisor stage); it has {sorted(ckpt.extra)}") from None
 
 
+def _check_rate(log: CheckedLog, rate_hz: float, what: str) -> None:
+    if log.rate_hz < rate_hz - 1e-9:
+        raise DataError(f"{log.name}: sampled at {log.rate_hz:g} Hz, below the {what}'s {rate_hz:g} Hz: "
+                        f"expected a log at >= {rate_hz:g} Hz (it is resampled down, never up)")
+
+
 def _to_rate(idx_rate_hz: float, n: int, rate_hz: float, n_out: int) -> np.ndarray:
     """For each of n samples at rate_hz, the index of the sample at idx_rate_hz in force."""
     return np.minimum((np.arange(n) * idx_rate_hz / rate_hz + 1e-9).astype(np.int64), n_out - 1)
@@ -234,6 +240,7 @@ def supervised_trace(log: CheckedLog, vehicle: VehicleParams, supervisor: Checkp
 
     if supervisor.kind != "supervisor" or supervisor.input_normaliser is None:
         raise ConfigError("supervised-rls: expected a supervisor checkpoint with its input normalisation")
+    _check_rate(log, settings.rate_hz, "supervisor")
     core = rls_core(log, vehicle, config)
     x = supervisor_inputs(log, core, supervisor.feature_names, config.window_s)
     xr = resample_continuous(x.T, log.rate_hz, settings.rate_hz).T.astype(np.float32)
@@ -373,6 +380,7 @@ def learned_trace(log: CheckedLog, vehicle: VehicleParams, estimator: Checkpoint
         raise DataError(f"{log.name}: missing column(s) {missing}; the network's inputs are "
                         f"{list(estimator.feature_names)}")
     rate_m = settings.rate_hz
+    _check_rate(log, rate_m, "network")
     x = np.stack([log.signals[f].astype(float) for f in estimator.feature_names], axis=0)
     xr = resample_continuous(x, log.rate_hz, rate_m).T.astype(np.float32)   # (N, F)
     n_m = xr.shape[0]

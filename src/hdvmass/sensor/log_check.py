@@ -183,7 +183,7 @@ def check_log(df: pd.DataFrame, vehicle: VehicleParams, required: Sequence[str],
     if "scenario_id" in df.columns:
         runs = pd.unique(df["scenario_id"])
         if len(runs) > 1:
-            raise DataError(f"{name}: holds {len(runs)} runs (scenario_id {list(runs[:5])}...): "
+            raise DataError(f"{name}: holds {len(runs)} runs (scenario_id {[r.item() if hasattr(r, 'item') else r for r in runs[:5]]}...): "
                             "expected one run per log; split it by scenario_id")
     t = _numeric(df, "t_s", name)
     frame = pd.DataFrame({"t_s": t})

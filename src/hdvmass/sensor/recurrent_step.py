@@ -39,16 +39,20 @@ def _sig(x: float) -> float:
 
 
 @njit(cache=True)
-def _step(x, h, c, w_ih, w_hh, b_ih, b_hh, ln_w, ln_b, ln_eps, head_w, head_b, is_lstm, out):
-    """x (B, n_in); h, c (L, B, n); w_ih[l] (G n, n_in_max); w_hh (L, G n, n); b_* (L, G n); out (B,)."""
+def _step(x, h, c, w_ih, w_hh, b_ih, b_hh, ln_w, ln_b, ln_eps, head_w, head_b, is_lstm, rows, out):
+    """x (B or 1, n_in); h, c (L, B, n); w_ih[l] (G n, n_in_max); w_hh (L, G n, n); b_* (L, G n); out (B,).
+
+    Steps the state rows ``rows`` only (the others are left as they are); one input row is shared by all.
+    """
     n_layers, batch, n = h.shape
     n_in0 = x.shape[1]
     inp = np.empty(max(n_in0, n))
     gates = np.empty(w_hh.shape[1])
     hh = np.empty(w_hh.shape[1])
-    for b in range(batch):
+    for b in rows:
+        xb = 0 if x.shape[0] == 1 else b
         for i in range(n_in0):
-            inp[i] = x[b, i]
+            inp[i] = x[xb, i]
         n_in = n_in0
         for layer in range(n_layers):
             for g in range(gates.size):
@@ -152,12 +156,22 @@ class RecurrentStep:
         state[0][:, rows] = 0.0
         state[1][:, rows] = 0.0
 
-    def step(self, x: np.ndarray, state: tuple[np.ndarray, np.ndarray]) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray]]:
-        """x (B, n_inputs), already normalised -> (head output (B,), state updated in place)."""
+    def step(self, x: np.ndarray, state: tuple[np.ndarray, np.ndarray],
+             rows: np.ndarray | None = None) -> tuple[np.ndarray, tuple[np.ndarray, np.ndarray]]:
+        """x (B, n_inputs) or (1, n_inputs) shared, already normalised -> (head output (B,), state).
+
+        The state is updated in place; with ``rows`` only those rows step (their outputs are
+        valid, the others' are undefined).
+        """
         xb = np.ascontiguousarray(x, dtype=np.float64)
-        out = np.empty(xb.shape[0])
+        batch = state[0].shape[1]
+        if xb.shape[0] not in (1, batch):
+            raise ValueError(f"x has {xb.shape[0]} rows for a state of {batch}")
+        out = np.empty(batch)
+        if rows is None:
+            rows = np.arange(batch)
         _step(xb, state[0], state[1], self.w_ih, self.w_hh, self.b_ih, self.b_hh, self.ln_w, self.ln_b, self.ln_eps,
-              self.head_w, self.head_b, self.cell == "lstm", out)
+              self.head_w, self.head_b, self.cell == "lstm", np.asarray(rows, dtype=np.int64), out)
         return out, state
 
     def run(self, x: np.ndarray) -> np.ndarray:

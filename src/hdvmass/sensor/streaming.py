@@ -275,6 +275,9 @@ class LearnedStream:
         self._i_speed = self.features.index("speed_mps")
         self._i_pedal = self.features.index("pedal_pct") if "pedal_pct" in self.features else -1
         self.start_mass_kg = float(0.5 * (self.label.x_min[0] + self.label.x_max[0]))
+        self._lo, self._span = self.norm.x_min, self.norm.span
+        self._y_min, self._y_span = float(self.label.x_min[0]), float(self.label.span[0])
+        self._all_rows = np.arange(self.n_rows)
         self.reset()
 
     def reset(self) -> None:
@@ -301,11 +304,16 @@ class LearnedStream:
             ok = ok and float(sample["brake_pct"]) <= 0.0
         return ok
 
-    def update(self, sample: Mapping[str, float]) -> Estimate:
-        from hdvmass.sensor.batch import onset
+    def _onset(self) -> bool:
+        # hdvmass.sensor.batch.onset on the pedal history, in plain floats (this runs every sample)
+        p, step = self._pedal, self.settings.onset_step_pct
+        if abs(p[-1] - p[-2]) < step:
+            return False
+        return all(abs(p[i + 1] - p[i]) < step for i in range(len(p) - 2))
 
+    def update(self, sample: Mapping[str, float]) -> Estimate:
         x = np.array([_value(sample, f) for f in self.features], dtype=np.float32)
-        finite = bool(np.all(np.isfinite(x)))
+        finite = bool(np.isfinite(x).all())
         if not finite:
             x = np.nan_to_num(x)
         speed = float(x[self._i_speed])
@@ -314,42 +322,47 @@ class LearnedStream:
         if self.rolling:
             # row p restarts at samples k = p hop (mod n_rows hop)
             period = self.n_rows * self.hop
-            starting = np.flatnonzero((k - np.arange(self.n_rows) * self.hop) % period == 0)
-            if starting.size:
-                self.net.reset_rows(self._state, starting)
-                self._start[starting] = k
-                self._inside[starting] = True
-                self._v0[starting] = speed
+            if k % self.hop == 0:
+                row = (k % period) // self.hop
+                self.net.reset_rows(self._state, np.array([row]))
+                self._start[row], self._inside[row], self._v0[row] = k, True, speed
+            rows = self._all_rows
         else:
             q = self.settings.quiet_samples
             self._pedal.append(float(x[self._i_pedal]))
-            del self._pedal[: max(0, len(self._pedal) - (q + 2))]
-            free = np.flatnonzero(self._start[1:] < 0) + 1
-            if k >= 1 and free.size and onset(np.array(self._pedal), len(self._pedal) - 1, self.settings):
-                slot = int(free[0])
-                self._state[0][:, slot] = self._state[0][:, 0]
-                self._state[1][:, slot] = self._state[1][:, 0]
-                self._start[slot], self._inside[slot], self._v0[slot] = k - 1, self._inside[0], self._v0[0]
+            if len(self._pedal) > q + 2:
+                del self._pedal[0]
+            if k >= 1 and self._onset():
+                free = np.flatnonzero(self._start[1:] < 0)
+                if free.size:
+                    slot = int(free[0]) + 1
+                    self._state[0][:, slot] = self._state[0][:, 0]
+                    self._state[1][:, slot] = self._state[1][:, 0]
+                    self._start[slot], self._inside[slot], self._v0[slot] = k - 1, self._inside[0], self._v0[0]
             # the spare window starts afresh at this sample
-            self.net.reset_rows(self._state, np.array([0]))
+            self._state[0][:, 0] = 0.0
+            self._state[1][:, 0] = 0.0
             self._start[0], self._inside[0], self._v0[0] = k, True, speed
-        self._inside &= ok
-        z = np.broadcast_to(self.norm.transform(x[None]), (self.n_rows, x.size))
-        out, self._state = self.net.step(z, self._state)
-        active = np.flatnonzero((self._start >= 0) & (k - self._start == n - 1))
+            rows = np.flatnonzero(self._start >= 0)
+        if not ok:
+            self._inside[:] = False
+        # the checkpoint's input scaling, as MinMaxNormaliser.transform does it on float32 inputs
+        z = ((x - self._lo) / self._span).astype(np.float32)[None]
+        out, self._state = self.net.step(z, self._state, rows)
+        done = rows[(k - self._start[rows]) == n - 1]
         if not self.rolling:
-            active = active[active > 0]
-        for row in active[np.argsort(self._start[active])]:
-            m = float(self.label.inverse(np.array([out[row]], dtype=np.float64))[0])
-            self.last_window_kg = m
-            accel = (speed - self._v0[row]) / ((n - 1) / self.settings.rate_hz)
-            if self._inside[row] and accel >= self.settings.accel_min_mps2:
-                self._sum += m
-                self._count += 1
-            self._mass = self._sum / self._count if self._count else m
-            self._any = True
-            if not self.rolling:
-                self._start[row] = -1
+            done = done[done > 0]
+        if done.size:
+            for row in done[np.argsort(self._start[done])]:
+                m = float(out[row]) * self._y_span + self._y_min
+                self.last_window_kg = m
+                accel = (speed - self._v0[row]) / ((n - 1) / self.settings.rate_hz)
+                if self._inside[row] and accel >= self.settings.accel_min_mps2:
+                    self._sum += m
+                    self._count += 1
+                self._mass = self._sum / self._count if self._count else m
+                if not self.rolling:
+                    self._start[row] = -1
         self._k += 1
         return Estimate(self._mass, self._mass * self.settings.rel_std, self._count > 0)
 
