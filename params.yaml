@@ -643,18 +643,17 @@ datasets:
     - 90
     initial_pedals_pct:
     - 0
+    - 20
+    - 40
+    - 60
+    - 80
     - 100
     final_pedals_pct:
     - 0
-    - 10
     - 20
-    - 30
     - 40
-    - 50
     - 60
-    - 70
     - 80
-    - 90
     - 100
     ramp_times_s:
     - 0.5
@@ -663,7 +662,7 @@ datasets:
     - 5
     - 10
     duration_s: 10
-    n_validation: 495
+    n_validation: 810
     gear: 8
     chunk_scenarios: 500
   truck_test:

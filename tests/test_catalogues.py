@@ -7,9 +7,24 @@ from hdvmass.config import compose_params, generate_config
 from hdvmass.scenarios.catalogues import build_catalogue, dataset_names
 
 
+THESIS_PEDAL_GRID = ["datasets.estimator.initial_pedals_pct=[0,100]",
+                     "datasets.estimator.final_pedals_pct=[0,10,20,30,40,50,60,70,80,90,100]",
+                     "datasets.estimator.n_validation=495"]
+
+
 @pytest.fixture(scope="module")
 def thesis_cfg():
-    return generate_config(compose_params(["profile=thesis"]))
+    """The thesis profile with the thesis's own pedal grid (the profile's default is denser, see conf/)."""
+    return generate_config(compose_params(["profile=thesis", *THESIS_PEDAL_GRID]))
+
+
+def test_default_estimator_grid_keeps_the_ranges_and_the_validation_share():
+    cfg = generate_config(compose_params(["profile=thesis"]))
+    sc = catalogue(cfg, "estimator_R1", "estimator").scenarios
+    assert len(sc) == 9 * 4 * 6 * 6 * 5
+    assert (sc["split"] == "val").sum() * 8 == len(sc)  # 1/8 as in the thesis (495 of 3960)
+    assert sorted(np.unique(sc["pedal_start_pct"])) == [0, 20, 40, 60, 80, 100]
+    assert sorted(np.unique(sc["pedal_end_pct"])) == [0, 20, 40, 60, 80, 100]
 
 
 def catalogue(cfg, name, key=None):

@@ -163,3 +163,31 @@ def test_killed_during_training_then_repro_equals_uninterrupted(smoke_repo):
     lock_after = yaml.safe_load((smoke_repo / "dvc.lock").read_text())["stages"]
     # the checkpoints hold their training times, so they are new files: evaluate ran again on them
     assert lock_after["evaluate"]["deps"] != lock_before["evaluate"]["deps"]
+
+
+def _chromium() -> str | None:
+    return next((p for p in (shutil.which("chromium"), shutil.which("chromium-browser"),
+                             shutil.which("google-chrome")) if p), None)
+
+
+def _rendered_charts(browser: str, page: Path) -> int:
+    """Charts vega drew in ``page``, in headless Chromium with every host name unresolvable (no network)."""
+    dom = subprocess.run([browser, "--headless", "--no-sandbox", "--disable-gpu",
+                          "--host-resolver-rules=MAP * ~NOTFOUND", "--virtual-time-budget=15000", "--dump-dom",
+                          page.as_uri()], capture_output=True, text=True, timeout=180).stdout
+    return dom.count('class="marks"')
+
+
+def test_plots_render_offline_with_the_template(smoke_repo, tmp_path):
+    browser = _chromium()
+    if browser is None or shutil.which("npm") is None:
+        pytest.skip("needs Chromium and npm (README: offline plots check)")
+    from hdvmass.io.plots_template import write_template
+
+    template = write_template(tmp_path / "offline.html", tmp_path / "npm")
+    n_plots = len(yaml.safe_load((smoke_repo / "dvc.yaml").read_text())["plots"])
+    _dvc(smoke_repo, "plots", "show", "--html-template", str(template), "-o", str(tmp_path / "ours"))
+    _dvc(smoke_repo, "plots", "show", "-o", str(tmp_path / "default"))
+    assert _rendered_charts(browser, tmp_path / "ours" / "index.html") == n_plots
+    # DVC's own page loads vega from the network: offline it draws nothing (what the template is for)
+    assert _rendered_charts(browser, tmp_path / "default" / "index.html") == 0

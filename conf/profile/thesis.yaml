@@ -32,7 +32,13 @@ datasets:
     gear: 8
     speed_band_kph: [60, 95]
     chunk_scenarios: 8
-  estimator:             # thesis 5.2: R_i = [6.8, 6.8 + i] t, 9 x 4 x 2 x 11 x 5 = 3960 runs of 10 s
+  # Thesis 5.2: R_i = [6.8, 6.8 + i] t, 9 masses x 4 speeds x 2 initial x 11 final pedals x 5 ramps = 3960 runs
+  # of 10 s. Here 6 initial x 6 final pedals (6480 runs, the same 1/8 for validation): with the thesis's
+  # initial pedals of 0 or 100 % every training window opens at a pedal end stop, the networks key on it, and
+  # on the WLTC windows (which open at 36-67 %) N1 put every load near 7.8 t: T1-T4 max error 14.6 %
+  # (README, "Learned mass estimators"). The thesis grid: datasets.estimator.initial_pedals_pct=[0,100]
+  # datasets.estimator.final_pedals_pct=[0,10,20,30,40,50,60,70,80,90,100] datasets.estimator.n_validation=495
+  estimator:
     kind: estimator
     vehicle: truck
     sample_rate_hz: 100
@@ -40,11 +46,11 @@ datasets:
     ranges_t: [1, 2, 3, 4]
     n_masses: 9
     initial_speeds_kph: [60, 70, 80, 90]
-    initial_pedals_pct: [0, 100]
-    final_pedals_pct: [0, 10, 20, 30, 40, 50, 60, 70, 80, 90, 100]
+    initial_pedals_pct: [0, 20, 40, 60, 80, 100]
+    final_pedals_pct: [0, 20, 40, 60, 80, 100]
     ramp_times_s: [0.5, 1, 2, 5, 10]
     duration_s: 10
-    n_validation: 495    # 3465 training / 495 validation
+    n_validation: 810    # 5670 training / 810 validation (thesis: 3465 / 495)
     gear: 8
     chunk_scenarios: 500
   truck_test:            # thesis 5.2 / 4.4: WLTC class 2 cut at the top speed

@@ -25,6 +25,9 @@ def main(argv: list[str] | None = None) -> int:
     et.add_argument("--models", type=Path, default=Path("models/estimators"))
     et.add_argument("--prepared", type=Path, default=Path("data/prepared"))
     et.add_argument("--json", type=Path, default=None)
+    pt = sub.add_parser("plots-template", help="HTML template for `dvc plots show` with vega inlined (offline)")
+    pt.add_argument("--out", type=Path, default=Path("build/dvc_plots_offline.html"))
+    pt.add_argument("--npm-dir", type=Path, default=Path("build/npm"), help="where npm installs vega once")
     from hdvmass.io.estimate import add_sensor_commands, run_sensor_command
 
     add_sensor_commands(sub)  # estimate, export-onnx (the virtual load sensor)
@@ -33,6 +36,14 @@ def main(argv: list[str] | None = None) -> int:
     if args.command in ("estimate", "export-onnx"):
         return run_sensor_command(args)
 
+    if args.command == "plots-template":
+        from hdvmass.io.plots_template import write_template
+
+        def template() -> None:
+            out = write_template(args.out, args.npm_dir)
+            print(f"wrote {out}; use: dvc plots show --html-template {out}")
+
+        return run_user_command(template)
     if args.command == "compose-params":
         from hdvmass.config import compose_params, write_params
 
