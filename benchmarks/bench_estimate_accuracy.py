@@ -14,6 +14,8 @@ grid, cycles the networks were not trained on), runs the CLI
 Log sets:
 * ``random_pedal``: top-gear press-and-release driving (thesis 4.3 cycle),
   60-90 km/h, other hold times than in training, 900 s, new masses;
+* ``random_pedal_exact_torque``: the same with an exact ECU torque (no gain
+  error, offset or delay): the estimator's own accuracy, without the floor;
 * ``wltc``: WLTC class 2 cut at the top speed (thesis 5.2), whole cycle, new masses;
 * ``ramps``: top-gear pedal steps and ramps, 20 s (the thesis 5.2 manoeuvre)
   with initial speeds, pedals, ramp times and masses off the training grid,
@@ -48,6 +50,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
 from hdvmass.cli import main as cli_main  # noqa: E402
+from hdvmass.physics.effects import Effects  # noqa: E402
 from hdvmass.physics.vehicle import VehicleParams  # noqa: E402
 from hdvmass.sensor.simlogs import ramp_logs, random_pedal_logs, wltc_logs  # noqa: E402
 
@@ -128,8 +131,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--supervisor", type=Path, default=None)
     ap.add_argument("--estimator", type=Path, default=None)
     ap.add_argument("--out", type=Path, default=ROOT / "reports" / "virtual_sensor.json")
-    ap.add_argument("--n-pedal", type=int, default=24, help="random-pedal runs")
-    ap.add_argument("--n-wltc", type=int, default=8, help="WLTC runs")
+    ap.add_argument("--n-pedal", type=int, default=40, help="random-pedal runs")
+    ap.add_argument("--n-wltc", type=int, default=10, help="WLTC runs")
+    ap.add_argument("--n-exact", type=int, default=20, help="random-pedal runs with an exact ECU torque")
+    ap.add_argument("--note", default="", help="where the models came from (stored in the report)")
     ap.add_argument("--duration-s", type=float, default=900.0)
     ap.add_argument("--seed", type=int, default=20251215)
     args = ap.parse_args(argv)
@@ -145,23 +150,36 @@ def main(argv: list[str] | None = None) -> int:
     for i, m in enumerate(m_pedal):
         pedal_logs += random_pedal_logs(veh, [float(m)], args.duration_s, seed=args.seed + 10 * i,
                                         speed_band_kph=(62.0, 92.0), hold_s=(1.5, 11.0))
+    # the same driving with an exact ECU torque (no gain error, offset or delay): the estimator's own accuracy
+    exact = Effects(ecu_torque_error=False)
+    m_exact = np.round(rng.uniform(7050.0, 12450.0, args.n_exact), 0)
+    exact_logs = []
+    for i, m in enumerate(m_exact):
+        exact_logs += random_pedal_logs(veh, [float(m)], args.duration_s, seed=args.seed + 10 * i + 5,
+                                        speed_band_kph=(62.0, 92.0), hold_s=(1.5, 11.0), effects=exact)
     w_step = 530.0
     wltc = wltc_logs(veh, 7130.0, w_step, args.n_wltc, seed=args.seed + 7, cycle_start_s=0.0)
     result: dict = {"vehicle": veh.name, "seed": args.seed, "torque_gain_error_std": veh.sensors.torque_gain_error_std,
                     "models": {"supervisor": str(supervisor) if supervisor else None,
-                               "estimator": str(estimator) if estimator else None},
+                               "estimator": str(estimator) if estimator else None, "note": args.note},
                     "log_sets": {"random_pedal": {"n": len(pedal_logs), "duration_s": args.duration_s,
                                                   "masses_kg": m_pedal.tolist()},
+                                 "random_pedal_exact_torque": {"n": len(exact_logs), "duration_s": args.duration_s,
+                                                               "masses_kg": m_exact.tolist(),
+                                                               "effects": "ecu_torque_error off"},
                                  "wltc": {"n": len(wltc), "masses_kg": [7130.0 + w_step * i for i in range(len(wltc))]}},
                     "methods": {}}
     with tempfile.TemporaryDirectory(prefix="hdvmass-vls-") as tmp:
         tmp_path = Path(tmp)
         res = result["methods"]
         res["rls"] = {"random_pedal": run_method("rls", pedal_logs, tmp_path, None),
+                      "random_pedal_exact_torque": run_method("rls", exact_logs, tmp_path, None),
                       "wltc": run_method("rls", wltc, tmp_path, None)}
         if supervisor is not None:
-            res["supervised-rls"] = {"random_pedal": run_method("supervised-rls", pedal_logs, tmp_path, supervisor),
-                                     "wltc": run_method("supervised-rls", wltc, tmp_path, supervisor)}
+            res["supervised-rls"] = {
+                "random_pedal": run_method("supervised-rls", pedal_logs, tmp_path, supervisor),
+                "random_pedal_exact_torque": run_method("supervised-rls", exact_logs, tmp_path, supervisor),
+                "wltc": run_method("supervised-rls", wltc, tmp_path, supervisor)}
         if estimator is not None:
             ck = torch.load(estimator, map_location="cpu", weights_only=True)
             lo, hi = ck["label_normaliser"]["x_min"][0], ck["label_normaliser"]["x_max"][0]
@@ -185,7 +203,8 @@ def main(argv: list[str] | None = None) -> int:
             tgt = TARGET_PCT[method]
             print(f"{method:15s} {name:15s} runs {fe['n_runs']:3d}  within {tgt:g} %: {fe[f'share_within_{tgt:g}_pct']:.2f}"
                   f"  |err| mean {fe['mean_abs_pct']:.2f} median {fe['median_abs_pct']:.2f} p90 {fe['p90_abs_pct']:.2f}"
-                  f" max {fe['max_abs_pct']:.2f} %  (gain removed: mean {fg['mean_abs_pct']:.2f} max"
+                  f" max {fe['max_abs_pct']:.2f} %  (gain removed: within {fg[f'share_within_{tgt:g}_pct']:.2f},"
+                  f" mean {fg['mean_abs_pct']:.2f} max"
                   f" {fg['max_abs_pct']:.2f} %)  coverage +-2 std: final {r['coverage_2std_final']:.2f}"
                   f", samples {r['coverage_2std_reliable_samples_second_half'] or float('nan'):.2f}")
     print(f"wrote {args.out} in {result['wall_s']} s")

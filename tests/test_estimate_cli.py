@@ -159,6 +159,14 @@ def test_wrong_vehicle_model_and_files(tmp_path, base_log, models, capsys):
 
 # --- property: no malformed log makes the CLI raise or print a NaN -----------------------------------------
 
+def _numeric_or_text(col: pd.Series) -> pd.Series:
+    # a column already holding text stays text (object); the others become float
+    try:
+        return col.astype(float)
+    except (TypeError, ValueError):
+        return col.astype(object)
+
+
 _OPS = st.sampled_from(["drop", "nan", "nan_run", "scale", "shuffle", "dup", "truncate", "negate", "text", "inf",
                         "constant", "jitter"])
 
@@ -179,13 +187,13 @@ def test_malformed_logs_never_traceback_nor_nan(tmp_path, base_log, models, caps
         elif col not in df:
             continue
         elif op == "nan":
-            df[col] = df[col].astype(float)
+            df[col] = _numeric_or_text(df[col])
             df.loc[i, col] = np.nan
         elif op == "nan_run":
-            df[col] = df[col].astype(float)
+            df[col] = _numeric_or_text(df[col])
             df.loc[i: i + int(factor) % 50, col] = np.nan
         elif op == "scale":
-            df[col] = df[col].astype(float) * factor
+            df[col] = pd.to_numeric(df[col], errors="coerce") * factor
         elif op == "shuffle":
             df = df.sample(frac=1.0, random_state=pos % 1000).reset_index(drop=True)
         elif op == "dup":
@@ -193,17 +201,17 @@ def test_malformed_logs_never_traceback_nor_nan(tmp_path, base_log, models, caps
         elif op == "truncate":
             df = df.iloc[: i].reset_index(drop=True)
         elif op == "negate":
-            df[col] = -df[col].astype(float)
+            df[col] = -pd.to_numeric(df[col], errors="coerce")
         elif op == "text":
             df[col] = df[col].astype(object)
             df.loc[i, col] = "n/a"
         elif op == "inf":
-            df[col] = df[col].astype(float)
+            df[col] = _numeric_or_text(df[col])
             df.loc[i, col] = np.inf
         elif op == "constant":
             df[col] = float(factor)
         elif op == "jitter":
-            df[col] = df[col].astype(float) + np.random.default_rng(pos).normal(0, factor, n)
+            df[col] = pd.to_numeric(df[col], errors="coerce") + np.random.default_rng(pos).normal(0, factor, n)
     log = tmp_path / f"m.{fmt}"
     if fmt == "parquet":
         try:

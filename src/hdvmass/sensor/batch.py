@@ -167,7 +167,7 @@ def rls_core(log: CheckedLog, vehicle: VehicleParams, config: RlsSensorConfig = 
     gain = config.gain_std(vehicle)
     std = np.where(seen, np.sqrt(stat * stat + (mass * gain) ** 2), prior_std)
     stat = np.where(seen, stat, prior_std)
-    reliable = seen & (2.0 * stat <= config.reliable_pct / 100.0 * mass)
+    reliable = seen & (stat <= config.reliable_pct / 100.0 * mass)
     prior_mass = float(1.0 / np.clip(r_cfg.theta0[0], r_cfg.mass_range.theta_min_per_kg,
                                      r_cfg.mass_range.theta_max_per_kg))
     return RlsCore(mass, std, stat, reliable, use, np.where(use, reg.phi_n[0], 0.0), h, prior_mass, prior_std)

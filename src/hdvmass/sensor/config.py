@@ -18,11 +18,16 @@ Uncertainty (what ``mass_std_kg`` means; measured in
 
 sigma^2 is the exponentially weighted mean of the a-priori errors
 y - phi theta_{k-1} over used samples, with the memory of the RLS window.
-The residuals are not white: the Savitzky-Golay derivative in y spreads one
-sample's noise over its whole window, so c defaults to the derivative
-window in samples. No residual sees the ECU's torque gain error (it scales
-phi and the estimate together), so its std, documented per vehicle
-(``sensors.torque_gain_error_std``), is added as a floor.
+The residuals are far from white - what the RLS model lacks (torque build-up
+lag, driveline shuffle, speed-dependent rolling resistance, tyre slip) lasts
+from a fraction of a second to seconds - so sigma^2 P alone is much too
+small; c counts samples per independent residual. Its default, the
+derivative window in samples (51 at 100 Hz), is an empirical choice checked
+on 40 thesis-cycle runs separate from the benchmark's: +-2 std held 97.5 %
+of the final estimates (c = 20: 87.5 %, c = 1: 60 %). No residual sees the
+ECU's torque gain error (it scales phi and the estimate together), so its
+std, documented per vehicle (``sensors.torque_gain_error_std``), is added
+as a floor.
 """
 
 from __future__ import annotations
@@ -64,7 +69,7 @@ class RlsSensorConfig:
     residual_memory_s: memory of the residual variance estimate (None: window_s).
     residual_correlation_samples: c above (None: the derivative window in samples).
     torque_gain_std: g above (None: ``vehicle.sensors.torque_gain_error_std``).
-    reliable_pct: ``reliable`` when 2 std_stat / m <= reliable_pct / 100.
+    reliable_pct: ``reliable`` when std_stat / m <= reliable_pct / 100 (the thesis's 3 %).
     prior_std_kg: std before any usable sample (None: a quarter of the vehicle's
         unladen-to-maximum mass span).
     """

@@ -251,5 +251,5 @@ def step(st: np.ndarray, raw: np.ndarray, ring: np.ndarray, cfg: np.ndarray, tab
     s_stat = st[S_STD_STAT]
     s_gain = m * cfg[C_GAIN]
     std = math.sqrt(s_stat * s_stat + s_gain * s_gain)
-    reliable = 2.0 * s_stat <= cfg[C_REL] * m
+    reliable = s_stat <= cfg[C_REL] * m
     return m, std, s_stat, reliable
