@@ -290,8 +290,17 @@ class LearnedSettings:
 
     accel_min_mps2: a window counts as excited ("reliable") when it lies
         inside the selection criteria and the speed rises by at least this
-        much per second over it: the thesis finds the networks accurate only
-        under acceleration (T1-T4) and not at constant speed or coasting (T5-T6).
+        much per second over it: the thesis finds the truck networks accurate
+        only under acceleration (T1-T4) and not at constant speed or coasting
+        (T5-T6). ``require_criteria`` False and ``accel_min_mps2`` None make
+        every window reliable: the bus network was trained and tested
+        (table 5.2) on whole start-cruise-stop cycles, in every gear.
+
+    :meth:`from_checkpoint` picks the policy that matches the network's
+    training windows: networks with a pedal input (the truck's N1-N4,
+    windows opening at a pedal manoeuvre) get ``onset`` with the criteria;
+    the others (the bus: consecutive windows cut from whole cycles) get
+    ``rolling`` with hop = one window, every window reliable.
     rel_std: std / mass of one window's estimate (from the validation MAPE:
         for Gaussian errors, std = sqrt(pi / 2) x mean |error|).
     """
@@ -304,7 +313,8 @@ class LearnedSettings:
     onset_step_pct: float = 1.0
     onset_quiet_s: float = 1.0
     max_windows: int = 10
-    accel_min_mps2: float = 0.05
+    accel_min_mps2: float | None = 0.05
+    require_criteria: bool = True
 
     def __post_init__(self) -> None:
         if self.window_start not in WINDOW_STARTS:
@@ -329,7 +339,18 @@ class LearnedSettings:
                             "the train_estimator stage)") from None
         mape = metrics.get("val_mape_pct")
         rel = math.sqrt(math.pi / 2.0) * float(mape) / 100.0 if mape is not None else 0.05
+        if "pedal_pct" not in ckpt.feature_names:
+            defaults: dict[str, Any] = {"window_start": "rolling", "hop_s": n_steps / rate, "accel_min_mps2": None,
+                                        "require_criteria": False}
+            overrides = {**defaults, **overrides}
         return cls(n_steps, rate, rel, **overrides)
+
+    def window_reliable(self, inside: np.ndarray, accel_mps2: np.ndarray) -> np.ndarray:
+        """inside: no masked sample (and, when required, inside the criteria) throughout the window."""
+        ok = inside
+        if self.accel_min_mps2 is not None:
+            ok = ok & (accel_mps2 >= self.accel_min_mps2)
+        return ok
 
 
 def onset(pedal_pct: np.ndarray, k: int, settings: LearnedSettings) -> bool:
@@ -394,7 +415,9 @@ def learned_trace(log: CheckedLog, vehicle: VehicleParams, estimator: Checkpoint
         estimator.feature_names else resample_continuous(log.signals["speed_mps"], log.rate_hz, rate_m)[:n_m]
     crit_cols["speed_mps"] = speed
     masked = resample_discrete(log.masked, log.rate_hz, rate_m)[:n_m]
-    ok = config.criteria_for(vehicle).mask(pd.DataFrame(crit_cols)) & ~masked
+    ok = ~masked
+    if settings.require_criteria:
+        ok &= config.criteria_for(vehicle).mask(pd.DataFrame(crit_cols))
     pedal = None
     if "pedal_pct" in estimator.feature_names:
         pedal = xr[:, estimator.feature_names.index("pedal_pct")].astype(float)
@@ -413,7 +436,7 @@ def learned_trace(log: CheckedLog, vehicle: VehicleParams, estimator: Checkpoint
     ok_c = np.r_[0, np.cumsum(~ok)]
     inside = (ok_c[ends + 1] - ok_c[starts]) == 0
     accel = (speed[ends] - speed[starts]) / ((n_steps - 1) / rate_m)
-    rel_win = inside & (accel >= settings.accel_min_mps2)
+    rel_win = settings.window_reliable(inside, accel)
     # windows that end on the same sample are taken in start order, as the stream takes them
     order = np.lexsort((starts, ends))
     ends, m_win, rel_win = ends[order], m_win[order], rel_win[order]

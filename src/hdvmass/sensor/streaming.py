@@ -317,7 +317,7 @@ class LearnedStream:
         if not finite:
             x = np.nan_to_num(x)
         speed = float(x[self._i_speed])
-        ok = finite and self._ok(sample, speed)
+        ok = finite and (not self.settings.require_criteria or self._ok(sample, speed))
         n, k = self.settings.n_steps, self._k
         if self.rolling:
             # row p restarts at samples k = p hop (mod n_rows hop)
@@ -357,7 +357,7 @@ class LearnedStream:
                 m = float(out[row]) * self._y_span + self._y_min
                 self.last_window_kg = m
                 accel = (speed - self._v0[row]) / ((n - 1) / self.settings.rate_hz)
-                if self._inside[row] and accel >= self.settings.accel_min_mps2:
+                if self.settings.window_reliable(np.array(self._inside[row]), np.array(accel)):
                     self._sum += m
                     self._count += 1
                 self._mass = self._sum / self._count if self._count else m
