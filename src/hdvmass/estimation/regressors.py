@@ -24,6 +24,22 @@ Which acceleration (``accel_source``):
 * ``"accelerometer"``: an accelerometer already reads a + g sin(gamma) on a
   slope, so y = a_meas + mu g cos(gamma), with no grade signal needed.
 
+Auxiliary brakes (``exclude_pedal_released``): a retarder or exhaust brake
+decelerates the truck without touching the service-brake signal, so the
+"no braking" criterion (brake_pct = 0) lets it through, and eq. 4.1 has no
+term for it: its force F_ret enters y as -F_ret / m while phi holds only
+the engine's drag, and the mass comes out low. Auxiliary brakes are applied
+with the accelerator fully released (retarder stalk or the brake pedal's
+first stage; the simulator's speed-tracking driver does the same), so
+dropping the samples with pedal_pct = 0 removes them. Measured on the
+WLTC class 2 run at 12 t (docs/wltc_rls_diagnosis.md): the retarder acts in
+18 % of the samples inside the criteria and moves the final estimate by
+-11.4 %; with the gate the final error goes from -8.7 % to +1.8 %, while the
+press-and-release supervisor runs (pedal released to 0-10 %, rarely to 0)
+lose 0.7 points of their within-3 % share. Off by default: it needs the
+pedal signal, which not every log carries; a logged retarder torque
+(SAE J1939-71 ERC1, SPN 520) in the criteria would be the direct fix.
+
 Arrays are shaped (n_scenarios, n_steps); every signal of one call shares
 one sample rate.
 """
@@ -50,6 +66,8 @@ class RegressorConfig:
     derivative_polyorder: int = 3
     driveline_efficiency: bool = True
     use_wind: bool = False  # wind is rarely known at road level (thesis 4.1): off by default
+    # drop samples with the accelerator fully released, where an auxiliary brake may act (module docstring)
+    exclude_pedal_released: bool = False
 
     def __post_init__(self) -> None:
         if self.accel_source not in ("accelerometer", "speed"):
@@ -83,7 +101,8 @@ def smooth_derivative(x: np.ndarray, rate_hz: float, window_s: float, polyorder:
 def compute_regressors(signals: dict[str, np.ndarray], vehicle: VehicleParams, rate_hz: float,
                        config: RegressorConfig = RegressorConfig()) -> Regressors:
     """phi and y of eq. 4.1 for every sample; ``signals`` maps DESIGN §4 names to (n, T) arrays."""
-    needed = list(REQUIRED) + (["accel_mps2"] if config.accel_source == "accelerometer" else [])
+    needed = (list(REQUIRED) + (["accel_mps2"] if config.accel_source == "accelerometer" else [])
+              + (["pedal_pct"] if config.exclude_pedal_released else []))
     missing = [c for c in needed if c not in signals]
     if missing:
         raise DataError(f"missing signal(s) {missing}: the RLS regressors need {needed}")
@@ -124,6 +143,9 @@ def compute_regressors(signals: dict[str, np.ndarray], vehicle: VehicleParams, r
         a = smooth_derivative(speed, rate_hz, config.derivative_window_s, config.derivative_polyorder)
         y = a + mu * G_MPS2 * np.cos(grade) + G_MPS2 * np.sin(grade)
     valid = engaged & np.isfinite(phi) & np.isfinite(y)
+    if config.exclude_pedal_released:
+        # a retarder's force is in y but not in phi; it can only act with the pedal at 0 (module docstring)
+        valid &= np.asarray(signals["pedal_pct"], dtype=float) > 0.0
     phi = np.where(valid, phi, 0.0)
     y = np.where(valid, y, 0.0)
     return Regressors(phi, y, valid, f_traction, a)
