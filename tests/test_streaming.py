@@ -12,8 +12,8 @@ from hdvmass.learning.checkpoint import Checkpoint
 from hdvmass.learning.models import EstimatorNet, NetConfig, SupervisorNet
 from hdvmass.learning.normalise import MinMaxNormaliser
 from hdvmass.physics.effects import Effects
-from hdvmass.sensor.batch import (LearnedSettings, SupervisorSettings, learned_trace, rls_required, rls_trace,
-                                  supervised_trace)
+from hdvmass.sensor.batch import (LearnedSettings, SupervisorSettings, learned_trace, rls_core, rls_required,
+                                  rls_trace, supervised_trace)
 from hdvmass.sensor.config import RlsSensorConfig
 from hdvmass.sensor.log_check import check_log
 from hdvmass.sensor.recurrent_step import RecurrentStep
@@ -41,9 +41,10 @@ def _rows(log):
     return [dict(zip(cols, vals)) for vals in zip(*[log.signals[c] for c in cols])]
 
 
-@pytest.mark.parametrize("variant", VARIANTS)
-def test_stream_equals_batch(truck, log_9t, variant):
-    cfg = RlsSensorConfig(variant=variant, window_s=30.0)
+@pytest.mark.parametrize("variant,min_net_force_n", [(v, 2000.0) for v in VARIANTS] + [("sliding_window", None),
+                                                                                      ("vahidi", None)])
+def test_stream_equals_batch(truck, log_9t, variant, min_net_force_n):
+    cfg = RlsSensorConfig(variant=variant, window_s=30.0, min_net_force_n=min_net_force_n)
     log = check_log(log_9t[0], truck, rls_required(cfg))
     batch = rls_trace(log, truck, cfg)
     stream = RlsStream(truck, log.rate_hz, cfg)
@@ -145,8 +146,9 @@ def test_onset_windows_start_at_the_last_steady_sample():
     np.testing.assert_array_equal(window_starts(pedal[:15], 15, s), [4])
 
 
-def test_supervised_stream_follows_or_holds(truck, log_9t):
-    cfg = RlsSensorConfig(window_s=30.0)
+@pytest.mark.parametrize("min_net_force_n", [None, 2000.0])
+def test_supervised_stream_follows_or_holds(truck, log_9t, min_net_force_n):
+    cfg = RlsSensorConfig(window_s=30.0, min_net_force_n=min_net_force_n)
     torch.manual_seed(0)
     feats = ("speed_mps", "engine_speed_rpm", "engine_torque_nm", "accel_mps2", "mass_hat_kg")
     net = SupervisorNet(NetConfig(cell="lstm", hidden_units=4, n_layers=2, dropout=0.2, n_inputs=5)).eval()
@@ -155,11 +157,16 @@ def test_supervised_stream_follows_or_holds(truck, log_9t):
     log = check_log(log_9t[0], truck, rls_required(cfg) + ["accel_mps2"])
     rows = _rows(log)
     rls_out = run_stream(RlsStream(truck, log.rate_hz, cfg), rows)
-    # threshold 0: always reliable -> the RLS itself from the first used sample on
+    # threshold 0: always reliable -> the RLS itself at every sample the RLS uses, held in between
     always = run_stream(SupervisedRlsStream(truck, log.rate_hz, sup, SupervisorSettings(10.0, 0.0), cfg), rows)
-    first = int(np.argmax(always[:, 2]))
-    assert always[:, 2].any()
-    np.testing.assert_allclose(always[first:, 0], rls_out[first:, 0], rtol=1e-12)
+    core = rls_core(log, truck, cfg)
+    h = core.half_window
+    used = np.r_[np.zeros(h, bool), core.used[:-h]]  # the output at k is the regressor sample k - h
+    assert used.sum() > 1000 and (~used[h:]).sum() > (100 if min_net_force_n else 0)
+    np.testing.assert_allclose(always[used, 0], rls_out[used, 0], rtol=1e-12)
+    held = np.flatnonzero(~used)
+    held = held[held > np.argmax(used)]
+    np.testing.assert_array_equal(always[held, 0], always[held - 1, 0])
     # threshold above 1: never reliable -> the start value throughout, and so says the batch path
     never_settings = SupervisorSettings(10.0, 1.5)
     never = run_stream(SupervisedRlsStream(truck, log.rate_hz, sup, never_settings, cfg), rows)
@@ -168,7 +175,7 @@ def test_supervised_stream_follows_or_holds(truck, log_9t):
     b = supervised_trace(log, truck, sup, never_settings, cfg)
     assert np.all(b.mass_kg == start) and not b.reliable.any()
     b_always = supervised_trace(log, truck, sup, SupervisorSettings(10.0, 0.0), cfg)
-    np.testing.assert_allclose(b_always.mass_kg[first:], rls_out[first:, 0], rtol=1e-9)
+    np.testing.assert_allclose(b_always.mass_kg, always[:, 0], rtol=1e-9)
 
 
 def test_estimate_is_a_named_triple():

@@ -132,7 +132,8 @@ def estimate_file(log_path: str | os.PathLike[str], vehicle: str, method: str, m
     out_path = Path(out) if out is not None else None
     _check_out(out_path)  # before any work: a bad --out must not cost the estimate
     veh = load_vehicle(vehicle)
-    config = RlsSensorConfig(variant=rls_variant)
+    # the supervised RLS runs the RLS its supervisor was trained on (see hdvmass.sensor.batch.THESIS_RLS)
+    config = RlsSensorConfig(variant=rls_variant, min_net_force_n=None if method == "supervised-rls" else 2000.0)
     ckpt = None
     if method != "rls":
         if model is None:

@@ -42,7 +42,7 @@ from hdvmass.physics.vehicle import VehicleParams
 from hdvmass.sensor.config import RlsSensorConfig
 from hdvmass.sensor.log_check import CheckedLog
 
-__all__ = ["EstimateTrace", "LearnedSettings", "RlsCore", "SupervisorSettings", "learned_trace",
+__all__ = ["THESIS_RLS", "EstimateTrace", "LearnedSettings", "RlsCore", "SupervisorSettings", "learned_trace",
            "rls_core", "rls_required", "rls_trace", "supervised_trace"]
 
 
@@ -127,6 +127,8 @@ def rls_core(log: CheckedLog, vehicle: VehicleParams, config: RlsSensorConfig = 
     crit_cols = {c: log.signals[c] for c in ("speed_mps", "gear", "clutch_engaged", "brake_pct") if c in log.signals}
     crit = config.criteria_for(vehicle).mask(pd.DataFrame(crit_cols))
     use = crit & reg.valid[0] & interior & ~poisoned
+    if config.min_net_force_n is not None:
+        use &= reg.phi_n[0] >= config.min_net_force_n
     r_cfg = config.rls(rate)
     if isinstance(r_cfg, rls.VahidiConfig):
         # y is the kinematic acceleration; rolling resistance and grade are the second parameter
@@ -185,6 +187,12 @@ def rls_trace(log: CheckedLog, vehicle: VehicleParams, config: RlsSensorConfig =
               "final_mass_std_stat_kg": float(_delay(c.std_stat_kg, h, c.prior_std_kg)[-1])})
 
 
+# The RLS a supervisor was trained on: the thesis's (rls_label stage), without the sensor's drive-force
+# selection. The supervisor reads the RLS mass as an input, so it must see the RLS it learnt from; with
+# the selection added, the development supervisor let unconverged estimates through (max error 26 %).
+THESIS_RLS = RlsSensorConfig(min_net_force_n=None)
+
+
 @dataclass(frozen=True)
 class SupervisorSettings:
     """How a supervisor checkpoint is run: its rate, decision threshold and sequence length (thesis 4.2)."""
@@ -234,7 +242,7 @@ def supervisor_inputs(log: CheckedLog, core: RlsCore, features: tuple[str, ...],
 
 
 def supervised_trace(log: CheckedLog, vehicle: VehicleParams, supervisor: Checkpoint,
-                     settings: SupervisorSettings, config: RlsSensorConfig = RlsSensorConfig()) -> EstimateTrace:
+                     settings: SupervisorSettings, config: RlsSensorConfig = THESIS_RLS) -> EstimateTrace:
     """Supervised RLS (thesis figure 4.1): the RLS estimate while the supervisor says reliable, held otherwise."""
     from hdvmass.learning.train import predict
 

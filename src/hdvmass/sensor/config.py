@@ -72,6 +72,14 @@ class RlsSensorConfig:
     reliable_pct: ``reliable`` when std_stat / m <= reliable_pct / 100 (the thesis's 3 %).
     prior_std_kg: std before any usable sample (None: a quarter of the vehicle's
         unladen-to-maximum mass span).
+    min_net_force_n: besides the thesis 4.3 criteria, use only samples with
+        phi = F_traction - F_aero >= this (None: no such selection). While
+        coasting or engine braking the traction force comes from the ECU's
+        drag-torque estimate and the inverse driveline efficiency, the
+        least known parts of the model: on the WLTC cycle with an exact ECU
+        torque they biased the sliding-window RLS by -10 %, and 2 kN of
+        drive force as a selection took the bias to 0.1 %, with no change
+        on the press-and-release cycle (benchmarks/bench_estimate_accuracy.py).
     """
 
     variant: str = "sliding_window"
@@ -87,6 +95,7 @@ class RlsSensorConfig:
     torque_gain_std: float | None = None
     reliable_pct: float = 3.0
     prior_std_kg: float | None = None
+    min_net_force_n: float | None = 2000.0
 
     def __post_init__(self) -> None:
         if self.variant not in VARIANTS:
@@ -95,6 +104,9 @@ class RlsSensorConfig:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
                 raise ConfigError(f"RlsSensorConfig.{name} = {v!r}: expected a number > 0")
+        f = self.min_net_force_n
+        if f is not None and (isinstance(f, bool) or not isinstance(f, (int, float)) or not math.isfinite(f)):
+            raise ConfigError(f"RlsSensorConfig.min_net_force_n = {f!r}: expected None or a finite force in N")
         for name in ("residual_memory_s", "residual_correlation_samples", "prior_std_kg"):
             v = getattr(self, name)
             if v is not None and (not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0):
@@ -202,6 +214,7 @@ class RlsSensorConfig:
         cfg[K.C_CRIT_BRAKE] = float(crit.no_braking)
         n_gears = vehicle.driveline.n_gears
         cfg[K.C_N_GEARS] = n_gears
+        cfg[K.C_MIN_PHI] = -np.inf if self.min_net_force_n is None else float(self.min_net_force_n)
         gears = np.arange(1, n_gears + 1)
         d = vehicle.driveline
         tab = np.stack([vehicle.total_ratio(gears), vehicle.equivalent_inertia_kgm2(gears),

@@ -51,8 +51,8 @@ N_ST = 15
 (C_VARIANT, C_H, C_NW, C_R, C_TH0, C_W, C_LAM, C_PMAX, C_RESET, C_LAM2, C_R2, C_TH20, C_PMAX2,
  C_THMIN, C_THMAX, C_LAMRES, C_CORR, C_GAIN, C_PRIOR_STD, C_REL, C_KAERO, C_MUG, C_R_WHEEL,
  C_EFF, C_ACC_SRC, C_USE_WIND, C_HAS_CLUTCH, C_HAS_BRAKE, C_CRIT_GEAR, C_V_LO, C_V_HI,
- C_CRIT_CLUTCH, C_CRIT_BRAKE, C_N_GEARS) = range(34)
-N_CFG = 34
+ C_CRIT_CLUTCH, C_CRIT_BRAKE, C_N_GEARS, C_MIN_PHI) = range(35)
+N_CFG = 35
 
 SLIDING_WINDOW, CONSTANT_FORGETTING, EXPONENTIAL_RESETTING, VAHIDI = 0, 1, 2, 3
 from hdvmass.physics.vehicle import G_MPS2  # noqa: E402  (the regressors' gravity)
@@ -214,6 +214,8 @@ def step(st: np.ndarray, raw: np.ndarray, ring: np.ndarray, cfg: np.ndarray, tab
                 ok = ok and v_kph >= cfg[C_V_LO] and v_kph <= cfg[C_V_HI]
                 if cfg[C_CRIT_BRAKE] != 0.0 and cfg[C_HAS_BRAKE] != 0.0:
                     ok = ok and raw[j_slot, R_BRAKE] <= 0.0
+                # driving, not coasting or engine braking (RlsSensorConfig.min_net_force_n)
+                ok = ok and ph >= cfg[C_MIN_PHI]
                 if ok:
                     usable = True
                     phi = ph

@@ -51,7 +51,7 @@ from hdvmass.errors import ConfigError, DataError
 from hdvmass.learning.checkpoint import Checkpoint
 from hdvmass.physics.vehicle import VehicleParams
 from hdvmass.sensor import rls_kernel as K
-from hdvmass.sensor.batch import LearnedSettings, SupervisorSettings, rls_required
+from hdvmass.sensor.batch import THESIS_RLS, LearnedSettings, SupervisorSettings, rls_required
 from hdvmass.sensor.config import OMEGA_PER_RPM, RlsSensorConfig
 from hdvmass.sensor.recurrent_step import RecurrentStep
 
@@ -173,7 +173,7 @@ class SupervisedRlsStream:
     """
 
     def __init__(self, vehicle: VehicleParams, rate_hz: float, supervisor: Checkpoint, settings: SupervisorSettings,
-                 config: RlsSensorConfig = RlsSensorConfig(),
+                 config: RlsSensorConfig = THESIS_RLS,
                  channels: Sequence[str] = ("clutch_engaged", "brake_pct", "grade_rad")) -> None:
         if supervisor.input_normaliser is None:
             raise ConfigError("supervised-rls: the supervisor checkpoint carries no input normalisation")
