@@ -498,7 +498,7 @@ supervisor:
     patience_epochs: 30
     seed: 0
     n_threads: 1
-    progress: true
+    progress: false
   target_precision: 0.97
   start_mass_kg: 9500
   unseen_dataset: supervisor_unseen

@@ -21,7 +21,7 @@ train:
   patience_epochs: 30
   seed: 0
   n_threads: 1
-  progress: true
+  progress: false           # a line every 10 epochs instead of a bar (variants train side by side)
 target_precision: 0.97      # the decision threshold is the lowest reaching this on validation
 start_mass_kg: 9500         # supervised estimate before the first reliable sample
 unseen_dataset: supervisor_unseen

@@ -116,8 +116,16 @@ def _train_variant(job: tuple) -> tuple[str, dict[str, Any]]:
                   "net": net.to_dict(), "train": train_cfg.to_dict(), "profile": params.get("profile")}
     t0 = time.perf_counter()
     with tracking.training_run(EXPERIMENT, f"supervisor_{variant}", run_params) as run:
+        def on_epoch(epoch: int, record: dict[str, float]) -> None:
+            run.log_epoch(epoch, record)
+            # one line every 10 epochs: readable when variants train side by side (bars would interleave)
+            if not train_cfg.progress and (epoch % 10 == 0 or epoch == 1):
+                print(f"supervisor {variant}: epoch {epoch}/{train_cfg.max_epochs} train accuracy "
+                      f"{record['train_accuracy']:.3f} val accuracy {record['val_accuracy']:.3f} "
+                      f"best epoch {int(record['best_epoch'])}", flush=True)
+
         res = train_supervisor(xs["train"], ys["train"], xs["val"], ys["val"], net=net, config=train_cfg,
-                               on_epoch=run.log_epoch)
+                               on_epoch=on_epoch)
         train_s = time.perf_counter() - t0
         thr = choose_threshold(predict(res.model, xs["val"]), ys["val"], float(sp["target_precision"]))
         test = scores(predict(res.model, xs["test"]), ys["test"], thr)
