@@ -41,7 +41,7 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 import yaml  # noqa: E402
 
-from hdvmass.learning.checkpoint import Checkpoint, save_checkpoint  # noqa: E402
+from hdvmass.learning.checkpoint import Checkpoint  # noqa: E402
 from hdvmass.learning.models import ESTIMATOR_NET, SUPERVISOR_NET, EstimatorNet, SupervisorNet  # noqa: E402
 from hdvmass.learning.normalise import MinMaxNormaliser  # noqa: E402
 from hdvmass.physics.vehicle import VehicleParams  # noqa: E402

@@ -78,8 +78,11 @@ class RlsSensorConfig:
         drag-torque estimate and the inverse driveline efficiency, the
         least known parts of the model: on the WLTC cycle with an exact ECU
         torque they biased the sliding-window RLS by -10 %, and 2 kN of
-        drive force as a selection took the bias to 0.1 %, with no change
-        on the press-and-release cycle (benchmarks/bench_estimate_accuracy.py).
+        drive force as a selection took the bias to 0.1 %; on the
+        press-and-release cycle it changed nothing with an exact torque and
+        cost 0.5 points of mean error with the simulated ECU
+        (benchmarks/bench_estimate_accuracy.py). The supervised RLS runs
+        without it: its supervisor learnt from the thesis RLS.
     """
 
     variant: str = "sliding_window"

@@ -124,7 +124,6 @@ class RlsStream:
     # the channels of the raw sample vector, in kernel order
     def _fill(self, sample: Mapping[str, float]) -> None:
         s = self._sample
-        get = sample.get if hasattr(sample, "get") else None
         try:
             s[K.R_SPEED] = sample["speed_mps"]
             s[K.R_TORQUE] = sample["engine_torque_nm"]
@@ -142,7 +141,6 @@ class RlsStream:
             for key in ("speed_mps", "engine_torque_nm", "engine_speed_rpm", "gear", *self.channels):
                 _value(sample, key)
             raise
-        del get
         s[K.R_BAD] = 0.0
         if not math.isfinite(s[0] + s[1] + s[2] + s[3] + s[4] + s[5] + s[6] + s[7] + s[8]):
             # a gap: the last good value stands in, and the sample is flagged unusable
