@@ -41,10 +41,11 @@ def _rows(log):
     return [dict(zip(cols, vals)) for vals in zip(*[log.signals[c] for c in cols])]
 
 
-@pytest.mark.parametrize("variant,min_net_force_n", [(v, 2000.0) for v in VARIANTS] + [("sliding_window", None),
-                                                                                      ("vahidi", None)])
-def test_stream_equals_batch(truck, log_9t, variant, min_net_force_n):
-    cfg = RlsSensorConfig(variant=variant, window_s=30.0, min_net_force_n=min_net_force_n)
+@pytest.mark.parametrize("variant,min_net_force_n,pedal_gate", [(v, 2000.0, False) for v in VARIANTS]
+                         + [("sliding_window", None, False), ("vahidi", None, False), ("sliding_window", None, True)])
+def test_stream_equals_batch(truck, log_9t, variant, min_net_force_n, pedal_gate):
+    regressors = RegressorConfig(exclude_pedal_released=True) if pedal_gate else RegressorConfig()
+    cfg = RlsSensorConfig(variant=variant, window_s=30.0, min_net_force_n=min_net_force_n, regressors=regressors)
     log = check_log(log_9t[0], truck, rls_required(cfg))
     batch = rls_trace(log, truck, cfg)
     stream = RlsStream(truck, log.rate_hz, cfg)

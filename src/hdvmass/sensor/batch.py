@@ -96,6 +96,8 @@ def rls_required(config: RlsSensorConfig) -> list[str]:
     cols = list(RLS_REQUIRED)
     if config.regressors.accel_source == "accelerometer":
         cols.append("accel_mps2")
+    if getattr(config.regressors, "exclude_pedal_released", False):
+        cols.append("pedal_pct")
     return cols
 
 

@@ -73,11 +73,12 @@ class RlsSensorConfig:
     prior_std_kg: std before any usable sample (None: a quarter of the vehicle's
         unladen-to-maximum mass span).
     min_net_force_n: besides the thesis 4.3 criteria, use only samples with
-        phi = F_traction - F_aero >= this (None: no such selection). While
-        coasting or engine braking the traction force comes from the ECU's
-        drag-torque estimate and the inverse driveline efficiency, the
+        phi = F_traction - F_aero >= this (None: no such selection). With
+        the accelerator released a retarder may brake unseen by the brake
+        signal (a force eq. 4.1 lacks), and the traction force comes from the
+        ECU's drag-torque estimate and the inverse driveline efficiency, the
         least known parts of the model: on the WLTC cycle with an exact ECU
-        torque they biased the sliding-window RLS by -10 %, and 2 kN of
+        torque such samples biased the sliding-window RLS by -10 %, and 2 kN of
         drive force as a selection took the bias to 0.1 %; on the
         press-and-release cycle it changed nothing with an exact torque and
         cost 0.5 points of mean error with the simulated ECU
@@ -218,6 +219,7 @@ class RlsSensorConfig:
         n_gears = vehicle.driveline.n_gears
         cfg[K.C_N_GEARS] = n_gears
         cfg[K.C_MIN_PHI] = -np.inf if self.min_net_force_n is None else float(self.min_net_force_n)
+        cfg[K.C_EXCL_PEDAL] = float(getattr(self.regressors, "exclude_pedal_released", False))
         gears = np.arange(1, n_gears + 1)
         d = vehicle.driveline
         tab = np.stack([vehicle.total_ratio(gears), vehicle.equivalent_inertia_kgm2(gears),

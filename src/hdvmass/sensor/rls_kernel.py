@@ -39,8 +39,8 @@ import numpy as np
 from numba import njit
 
 # raw sample channels
-R_SPEED, R_TORQUE, R_OMEGA, R_GEAR, R_CLUTCH, R_BRAKE, R_GRADE, R_ACCEL, R_WIND, R_BAD = range(10)
-N_RAW = 10
+R_SPEED, R_TORQUE, R_OMEGA, R_GEAR, R_CLUTCH, R_BRAKE, R_GRADE, R_ACCEL, R_WIND, R_PEDAL, R_BAD = range(11)
+N_RAW = 11
 
 # state slots
 (S_K, S_FED, S_TH, S_P, S_SUM0, S_SUM1, S_CMP0, S_CMP1, S_TH2, S_P2, S_RES, S_NRES,
@@ -51,8 +51,8 @@ N_ST = 15
 (C_VARIANT, C_H, C_NW, C_R, C_TH0, C_W, C_LAM, C_PMAX, C_RESET, C_LAM2, C_R2, C_TH20, C_PMAX2,
  C_THMIN, C_THMAX, C_LAMRES, C_CORR, C_GAIN, C_PRIOR_STD, C_REL, C_KAERO, C_MUG, C_R_WHEEL,
  C_EFF, C_ACC_SRC, C_USE_WIND, C_HAS_CLUTCH, C_HAS_BRAKE, C_CRIT_GEAR, C_V_LO, C_V_HI,
- C_CRIT_CLUTCH, C_CRIT_BRAKE, C_N_GEARS, C_MIN_PHI) = range(35)
-N_CFG = 35
+ C_CRIT_CLUTCH, C_CRIT_BRAKE, C_N_GEARS, C_MIN_PHI, C_EXCL_PEDAL) = range(36)
+N_CFG = 36
 
 SLIDING_WINDOW, CONSTANT_FORGETTING, EXPONENTIAL_RESETTING, VAHIDI = 0, 1, 2, 3
 from hdvmass.physics.vehicle import G_MPS2  # noqa: E402  (the regressors' gravity)
@@ -204,6 +204,9 @@ def step(st: np.ndarray, raw: np.ndarray, ring: np.ndarray, cfg: np.ndarray, tab
                     yy = a + cfg[C_MUG] * math.cos(grade) + G_MPS2 * math.sin(grade)
                 ph = f_tr - f_aero
                 valid = engaged and math.isfinite(ph) and math.isfinite(yy)
+                if cfg[C_EXCL_PEDAL] != 0.0:
+                    # RegressorConfig.exclude_pedal_released: an auxiliary brake may act unseen
+                    valid = valid and raw[j_slot, R_PEDAL] > 0.0
                 # thesis 4.3 selection criteria
                 ok = valid
                 if cfg[C_CRIT_CLUTCH] != 0.0 and cfg[C_HAS_CLUTCH] != 0.0:

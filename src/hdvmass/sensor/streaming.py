@@ -89,7 +89,7 @@ class RlsStream:
     the clutch and brake criteria apply.
     """
 
-    _OPTIONAL = ("clutch_engaged", "brake_pct", "grade_rad", "accel_mps2", "wind_mps")
+    _OPTIONAL = ("clutch_engaged", "brake_pct", "grade_rad", "accel_mps2", "wind_mps", "pedal_pct")
 
     def __init__(self, vehicle: VehicleParams, rate_hz: float, config: RlsSensorConfig = RlsSensorConfig(),
                  channels: Sequence[str] = ("clutch_engaged", "brake_pct", "grade_rad")) -> None:
@@ -134,6 +134,7 @@ class RlsStream:
             s[K.R_GRADE] = sample["grade_rad"] if self._has["grade_rad"] else 0.0
             s[K.R_ACCEL] = sample["accel_mps2"] if self._has["accel_mps2"] else 0.0
             s[K.R_WIND] = sample["wind_mps"] if self._has["wind_mps"] else 0.0
+            s[K.R_PEDAL] = sample["pedal_pct"] if self._has["pedal_pct"] else 0.0
         except KeyError as exc:
             raise DataError(f"sample lacks '{exc.args[0]}': the RLS stream needs {self.required} "
                             f"and was set up with channels {list(self.channels)}") from None
@@ -142,7 +143,7 @@ class RlsStream:
                 _value(sample, key)
             raise
         s[K.R_BAD] = 0.0
-        if not math.isfinite(s[0] + s[1] + s[2] + s[3] + s[4] + s[5] + s[6] + s[7] + s[8]):
+        if not math.isfinite(s[0] + s[1] + s[2] + s[3] + s[4] + s[5] + s[6] + s[7] + s[8] + s[9]):
             # a gap: the last good value stands in, and the sample is flagged unusable
             bad = ~np.isfinite(s[: K.R_BAD])
             s[: K.R_BAD][bad] = self._last[: K.R_BAD][bad]
