@@ -143,7 +143,8 @@ stages:
       - src/hdvmass/learning/train.py
     params:
       - train_estimator
-      - preprocess
+      - preprocess.truck
+      - preprocess.bus
       - datasets.estimator.ranges_t
     outs:
       - models/estimators

@@ -771,6 +771,7 @@ preprocess:
     - 95
     clutch_engaged: true
     no_braking: true
+    pedal_applied: true
   truck:
     rate_hz: 10
     sequence_s: 10

@@ -20,6 +20,10 @@ preprocess:
     speed_band_kph: [60, 95]
     clutch_engaged: true
     no_braking: true
+    # Beyond the thesis: accelerator pressed. The retarder and exhaust brake act with the pedal released and
+    # are not in brake_pct; inside the other criteria they biased the WLTC 12 t estimate by -11 %
+    # (docs/wltc_rls_diagnosis.md). Rule-based RLS gating on engine torque or pedal is common (thesis ref. [10]).
+    pedal_applied: true
   truck:             # inputs of the truck estimators N1-N4 (thesis 5.1), resampled (DESIGN §8)
     rate_hz: 10
     sequence_s: 10

@@ -159,7 +159,9 @@ def test_composed_networks_follow_table_5_1_and_the_thesis_counts():
 
 def test_profiles_pick_their_networks_and_smoke_trains_in_seconds():
     smoke = _composed("profile=smoke")
-    assert [s.name for s in estimator_specs(smoke)] == ["N1", "N4", "bus"]  # smoke has only R1 and R4
+    assert [s.name for s in estimator_specs(smoke)] == ["N1", "N2", "N3", "N4", "bus"]
+    only_r1 = _composed("profile=smoke", "datasets.estimator.ranges_t=[1]")
+    assert [s.name for s in estimator_specs(only_r1)] == ["N1", "bus"]
     assert all(s.train.max_epochs <= 3 for s in estimator_specs(smoke))
     only_bus = _composed("train_estimator.networks=[bus]")
     assert [s.name for s in estimator_specs(only_bus)] == ["bus"]
@@ -261,8 +263,8 @@ def test_stage_writes_checkpoints_that_return_kg(stage_run, prepared):
 
     out, report = stage_run
     assert json.loads((out / "train_estimator.json").read_text()) == json.loads(json.dumps(report))
-    assert sorted(p.name for p in (out / "models").iterdir()) == ["estimator_N1.pt", "estimator_N4.pt",
-                                                                   "estimator_bus.pt"]
+    assert sorted(p.name for p in (out / "models").iterdir()) == [f"estimator_N{i}.pt" for i in range(1, 5)] + [
+        "estimator_bus.pt"]
     for name, r in report["networks"].items():
         for key in ("train_mape_pct", "val_mape_pct", "best_epoch", "epochs_run", "wall_s",
                     "parameter_count_thesis", "parameter_count_torch"):
@@ -384,7 +386,7 @@ def test_dvc_stage_lists_its_paths():
     import yaml
 
     stage = yaml.safe_load((REPO_ROOT / "dvc.yaml").read_text())["stages"]["train_estimator"]
-    assert "src/hdvmass/learning" in stage["deps"] and "data/prepared" in stage["deps"]
+    assert "src/hdvmass/learning/train.py" in stage["deps"] and "data/prepared" in stage["deps"]
     assert "train_estimator" in stage["params"] and "models/estimators" in stage["outs"]
     assert stage["metrics"] == [{"reports/train_estimator.json": {"cache": False}}]
 

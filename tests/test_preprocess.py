@@ -7,6 +7,7 @@ import pandas as pd
 import pytest
 
 from hdvmass.dataprep.prepare import Criteria
+from hdvmass.errors import ConfigError
 from hdvmass.dataprep.resample import resample_continuous
 from hdvmass.dataprep.validate import validate_log
 from hdvmass.errors import DataError
@@ -77,6 +78,15 @@ def test_criteria_select_the_thesis_samples():
     df = pd.DataFrame({"clutch_engaged": [True, True, False, True, True], "gear": [8, 8, 8, 7, 8],
                        "speed_mps": np.array([70, 100, 70, 70, 50]) / 3.6, "brake_pct": [0, 0, 0, 0, 0]})
     assert Criteria().mask(df).tolist() == [True, False, False, False, False]
+
+
+def test_pedal_criterion_keeps_out_the_released_pedal():
+    df = pd.DataFrame({"clutch_engaged": [True] * 3, "gear": [8] * 3, "speed_mps": np.full(3, 70 / 3.6),
+                       "brake_pct": [0, 0, 0], "pedal_pct": [0.0, 0.5, 40.0]})
+    assert Criteria().mask(df).tolist() == [True, True, True]
+    assert Criteria(pedal_applied=True).mask(df).tolist() == [False, True, True]
+    with pytest.raises(ConfigError, match="pedal_pct"):
+        Criteria(pedal_applied=True).mask(df.drop(columns="pedal_pct"))
 
 
 def test_resampling_is_anti_aliased():

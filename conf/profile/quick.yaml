@@ -40,11 +40,11 @@ datasets:
     ranges_t: [1, 2, 3, 4]
     n_masses: 5
     initial_speeds_kph: [60, 70, 80, 90]
-    initial_pedals_pct: [0, 100]
+    initial_pedals_pct: [0, 50, 100]   # not only the end stops (thesis profile, conf/profile/thesis.yaml)
     final_pedals_pct: [0, 20, 40, 60, 80, 100]
     ramp_times_s: [0.5, 2, 10]
     duration_s: 10
-    n_validation: 90
+    n_validation: 135    # 1/8, as in the thesis
     gear: 8
     chunk_scenarios: 500
   truck_test:            # thesis 5.2 / 4.4: WLTC class 2 cut at the top speed

@@ -1,7 +1,10 @@
 """The `preprocess` stage's core: select, resample, window, split, normalise.
 
 Selection criteria (thesis 4.3 and 5.2): clutch engaged, one fixed gear,
-speed inside a band, no braking. Resampling uses an anti-alias FIR
+speed inside a band, no braking; optionally the accelerator pressed, which
+also keeps out the auxiliary brakes (retarder, exhaust brake) that a
+driver applies with the pedal released and that ``brake_pct`` (the service
+brake) does not show (docs/wltc_rls_diagnosis.md). Resampling uses an anti-alias FIR
 (``hdvmass.dataprep.resample``). Windows are non-overlapping sequences of
 the configured length inside one run. Splits follow the thesis: the
 catalogue's own train/validation split where it has one (3465/495 for the
@@ -36,6 +39,7 @@ class Criteria:
     speed_band_kph: tuple[float, float] = (60.0, 95.0)
     clutch_engaged: bool = True
     no_braking: bool = True
+    pedal_applied: bool = False  # accelerator pressed (pedal_pct > 0)
 
     def __post_init__(self) -> None:
         lo, hi = self.speed_band_kph
@@ -53,6 +57,11 @@ class Criteria:
         ok &= (v_kph >= self.speed_band_kph[0]) & (v_kph <= self.speed_band_kph[1])
         if self.no_braking and "brake_pct" in df:
             ok &= df["brake_pct"].to_numpy() <= 0.0
+        if self.pedal_applied:
+            if "pedal_pct" not in df:
+                raise ConfigError("preprocess.criteria.pedal_applied = true needs a pedal_pct column; the data has "
+                                  f"{sorted(df.columns)}")
+            ok &= df["pedal_pct"].to_numpy() > 0.0
         return ok
 
 

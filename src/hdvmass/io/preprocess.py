@@ -20,7 +20,8 @@ def criteria_from_params(raw: dict[str, Any]) -> Criteria:
     try:
         return Criteria(gear=raw.get("gear"), speed_band_kph=tuple(raw.get("speed_band_kph", (60, 95))),
                         clutch_engaged=bool(raw.get("clutch_engaged", True)),
-                        no_braking=bool(raw.get("no_braking", True)))
+                        no_braking=bool(raw.get("no_braking", True)),
+                        pedal_applied=bool(raw.get("pedal_applied", False)))
     except TypeError as exc:
         raise ConfigError(f"preprocess.criteria: {exc}") from None
 

@@ -216,7 +216,8 @@ def find_parent_run(client: Any, parent: str, experiment: str | None = None) -> 
     names = [experiment] if experiment else [e.name for e in client.search_experiments()]
     ids = [e.experiment_id for n in names if (e := client.get_experiment_by_name(n)) is not None]
     if not ids:
-        raise ConfigError(f"sweep-table: experiment {experiment!r} not found in the tracking store")
+        raise ConfigError(f"sweep-table: no parent run {parent!r}: experiment {experiment!r} not found in the "
+                          "tracking store")
     safe = parent.replace("'", "\\'")
     runs = client.search_runs(ids, filter_string=f"tags.`mlflow.runName` = '{safe}'",
                               order_by=["attributes.start_time DESC"], max_results=50)
