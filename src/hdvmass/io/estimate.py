@@ -133,7 +133,14 @@ def estimate_file(log_path: str | os.PathLike[str], vehicle: str, method: str, m
     _check_out(out_path)  # before any work: a bad --out must not cost the estimate
     veh = load_vehicle(vehicle)
     # the supervised RLS runs the RLS its supervisor was trained on (see hdvmass.sensor.batch.THESIS_RLS)
-    config = RlsSensorConfig(variant=rls_variant, min_net_force_n=None if method == "supervised-rls" else 2000.0)
+    if method == "supervised-rls":
+        from dataclasses import replace
+
+        from hdvmass.sensor.batch import THESIS_RLS
+
+        config = replace(THESIS_RLS, variant=rls_variant)
+    else:
+        config = RlsSensorConfig(variant=rls_variant, min_net_force_n=2000.0)
     ckpt = None
     if method != "rls":
         if model is None:

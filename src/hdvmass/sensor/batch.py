@@ -35,6 +35,7 @@ from hdvmass.errors import ConfigError, DataError
 from hdvmass.estimation import rls
 from hdvmass.estimation.labelling import excitation_features
 from hdvmass.estimation.regressors import REQUIRED as RLS_REQUIRED
+from hdvmass.estimation.regressors import RegressorConfig
 from hdvmass.estimation.regressors import compute_regressors
 from hdvmass.estimation.supervised import supervised_estimate
 from hdvmass.learning.checkpoint import Checkpoint
@@ -189,10 +190,11 @@ def rls_trace(log: CheckedLog, vehicle: VehicleParams, config: RlsSensorConfig =
               "final_mass_std_stat_kg": float(_delay(c.std_stat_kg, h, c.prior_std_kg)[-1])})
 
 
-# The RLS a supervisor was trained on: the thesis's (rls_label stage), without the sensor's drive-force
-# selection. The supervisor reads the RLS mass as an input, so it must see the RLS it learnt from; with
-# the selection added, the development supervisor let unconverged estimates through (max error 26 %).
-THESIS_RLS = RlsSensorConfig(min_net_force_n=None)
+# The RLS a supervisor was trained on: the rls_label stage's, i.e. the thesis criteria plus the
+# accelerator pressed (preprocess.criteria.pedal_applied), without the sensor's drive-force selection.
+# The supervisor reads the RLS mass as an input, so it must see the RLS it learnt from; with the
+# drive-force selection added, a development supervisor let unconverged estimates through (max error 26 %).
+THESIS_RLS = RlsSensorConfig(min_net_force_n=None, regressors=RegressorConfig(exclude_pedal_released=True))
 
 
 @dataclass(frozen=True)
