@@ -129,6 +129,7 @@ stages:
       - src/hdvmass/dataprep/__init__.py
       - src/hdvmass/dataprep/tables.py
       - src/hdvmass/io/__init__.py
+      - src/hdvmass/io/atomic.py
       - src/hdvmass/io/parquet.py
       - src/hdvmass/io/tracking.py
       - src/hdvmass/io/train_estimator.py
@@ -177,6 +178,7 @@ stages:
       - src/hdvmass/evaluation/figures.py
       - src/hdvmass/evaluation/thesis_values.py
       - src/hdvmass/io/__init__.py
+      - src/hdvmass/io/atomic.py
       - src/hdvmass/io/evaluate.py
       - src/hdvmass/io/parquet.py
       - src/hdvmass/io/preprocess.py

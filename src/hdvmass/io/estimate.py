@@ -16,13 +16,13 @@ import argparse
 import json
 import os
 import sys
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import pandas as pd
 import yaml
 
+from hdvmass.io.atomic import atomic_save
 from hdvmass.errors import ConfigError, DataError, HdvmassError
 
 __all__ = ["METHODS", "add_sensor_commands", "estimate_file", "export_onnx_file", "format_summary", "load_vehicle",
@@ -104,19 +104,9 @@ def write_trace(path: str | os.PathLike[str], table: pd.DataFrame) -> Path:
     """Write the per-sample estimate atomically as Parquet or CSV."""
     path = Path(path)
     _check_out(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
-        if path.suffix.lower() == ".csv":
-            table.to_csv(tmp, index=False)
-        else:
-            table.to_parquet(tmp, index=False)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    return path
+    if path.suffix.lower() == ".csv":
+        return atomic_save(path, lambda tmp: table.to_csv(tmp, index=False))
+    return atomic_save(path, lambda tmp: table.to_parquet(tmp, index=False))
 
 
 def estimate_file(log_path: str | os.PathLike[str], vehicle: str, method: str, model: str | None = None,

@@ -18,7 +18,6 @@ stage reruns only when a model or a test set changes.
 from __future__ import annotations
 
 import json
-import os
 import time
 from collections.abc import Mapping
 from pathlib import Path
@@ -29,6 +28,7 @@ import pandas as pd
 from tqdm import tqdm
 
 from hdvmass.errors import DataError
+from hdvmass.io.atomic import atomic_save
 from hdvmass.io.parquet import read_dataset
 
 __all__ = ["evaluate_all"]
@@ -39,10 +39,7 @@ def _say(msg: str) -> None:
 
 
 def _write_csv(path: Path, table: pd.DataFrame) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(path.name + ".tmp")
-    table.to_csv(tmp, index=False, float_format="%.6g")
-    os.replace(tmp, path)
+    atomic_save(path, lambda tmp: table.to_csv(tmp, index=False, float_format="%.6g"))
 
 
 def _history_table(history: Mapping[str, list[float]] | None, source: Path) -> pd.DataFrame:
@@ -276,12 +273,9 @@ def evaluate_all(params: Mapping[str, Any], labelled_dir: Path, raw_dir: Path, p
     metrics = _finite_or_none(headline_metrics(supervisors, estimators))
     details = _finite_or_none({"supervisors": supervisors, "estimators": estimators,
                                "profile": params.get("profile"), "wall_s": time.perf_counter() - t0})
-    reports_dir.mkdir(parents=True, exist_ok=True)
     for name, content in (("metrics.json", json.dumps(metrics, indent=1) + "\n"),
                           ("evaluate_details.json", json.dumps(details, indent=1) + "\n"),
                           ("thesis_comparison.md", comparison_markdown(metrics, str(params.get("profile"))))):
-        tmp = reports_dir / (name + ".tmp")
-        tmp.write_text(content)
-        os.replace(tmp, reports_dir / name)
+        atomic_save(reports_dir / name, lambda tmp, text=content: Path(tmp).write_text(text))
     _say(f"done in {time.perf_counter() - t0:.0f} s")
     return metrics

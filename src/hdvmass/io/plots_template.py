@@ -91,10 +91,7 @@ def offline_template(npm_dir: str | os.PathLike[str]) -> str:
 
 
 def write_template(out: str | os.PathLike[str], npm_dir: str | os.PathLike[str]) -> Path:
-    out = Path(out)
+    from hdvmass.io.atomic import atomic_save
+
     text = offline_template(install_packages(npm_dir))
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_name(out.name + ".tmp")
-    tmp.write_text(text, encoding="utf8")
-    os.replace(tmp, out)
-    return out
+    return atomic_save(out, lambda tmp: Path(tmp).write_text(text, encoding="utf8"))

@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from hdvmass.io.atomic import atomic_save
 from hdvmass.errors import ConfigError, DataError
 from hdvmass.learning.estimator_config import EstimatorSpec, estimator_specs
 
@@ -128,19 +129,6 @@ def _check_rate(spec: EstimatorSpec, data_rate_hz: float, source: Path) -> None:
         )
 
 
-def _atomic_save(path: Path, save) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
-        save(tmp)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-
-
 def train_network(
     spec: EstimatorSpec,
     prepared_dir: str | os.PathLike[str],
@@ -229,7 +217,7 @@ def train_network(
                             input_normaliser=x_norm, label_normaliser=y_norm, extra=extra)
 
         if model_path is not None:
-            _atomic_save(Path(model_path), save)
+            atomic_save(Path(model_path), save)
             file_to_log = Path(model_path)
         elif handle is not None:
             tmpdir = Path(tempfile.mkdtemp(prefix="hdvmass-estimator-"))

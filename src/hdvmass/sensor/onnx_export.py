@@ -140,19 +140,7 @@ def const_int(inits: list, name: str, values: list[int]) -> str:
 
 def save_onnx_step(ckpt: Checkpoint, path: str | os.PathLike[str]) -> Path:
     """Write the step graph atomically (a temporary file renamed over the target)."""
-    import tempfile
+    from hdvmass.io.atomic import atomic_save
 
-    path = Path(path)
     model = onnx_step_model(ckpt)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
-        with open(tmp, "wb") as fh:
-            fh.write(model.SerializeToString())
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    return path
+    return atomic_save(path, lambda tmp: Path(tmp).write_bytes(model.SerializeToString()))
