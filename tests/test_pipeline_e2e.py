@@ -90,7 +90,7 @@ def test_metrics_have_the_keys_and_ranges(smoke_repo):
     assert "estimator" in shown and "t1_t4_max_abs_pct_err" in shown
     comparison = (smoke_repo / "reports" / "thesis_comparison.md").read_text()
     assert "93.35 %" in comparison and "`estimator.N4.t1_t4_max_abs_pct_err`" in comparison
-    for name in ("supervisor_thesis_wltc", "estimator_N1_truck_test", "estimator_bus_test"):
+    for name in ("supervisor_thesis_wltc", "estimator_N1_truck_test", "estimator_bus_test", "truck_test_window"):
         assert (smoke_repo / "reports" / "figures" / f"{name}.png").stat().st_size > 10_000
 
 

@@ -205,6 +205,9 @@ def evaluate_estimators(models_dir: Path, prepared_dir: Path, figures_dir: Path,
         out[name] = res
     if error_vs_load:
         ef.error_vs_load_figure(figures_dir, error_vs_load)
+        window, _ = read_dataset(prepared_dir / "truck_test.parquet",
+                                 columns=["t_s", "segment", "mass_kg", "speed_mps", "pedal_pct", "accel_mps2"])
+        ef.test_window_figure(figures_dir, window)
     return out
 
 
