@@ -177,6 +177,7 @@ stages:
       - src/hdvmass/evaluation/estimator_figures.py
       - src/hdvmass/evaluation/figures.py
       - src/hdvmass/evaluation/thesis_values.py
+      - src/hdvmass/evaluation/torque_floor.py
       - src/hdvmass/io/__init__.py
       - src/hdvmass/io/atomic.py
       - src/hdvmass/io/evaluate.py

@@ -33,14 +33,28 @@ def test_every_thesis_value_names_a_metric_the_stage_writes():
            "unseen_masses": {"accuracy": 0.5, "precision": 0.5, "recall": 0.1}, "threshold": 0.5,
            "wltc_12t": {"supervised_max_abs_pct_err_reliable": 3.0, "reliable_share": 0.2,
                         "supervised_final_abs_pct_err": 1.0, "rls_final_abs_pct_err": 2.0,
-                        "rls_mean_abs_pct_err": 4.0}}
+                        "rls_mean_abs_pct_err": 4.0, "torque_gain_error_pct": -2.5,
+                        "supervised_max_abs_pct_err_reliable_vs_torque_implied": 0.5}}
     est = {f"N{i}": {"t1_t4_max_abs_pct_err": 1.0, "t1_t4_mean_abs_pct_err": 1.0, "t5_t6_mean_abs_pct_err": 1.0,
+                     "t1_t4_torque_gain_floor_max_pct": 2.0, "t1_t4_max_abs_pct_err_vs_torque_implied": 0.5,
                      "parameter_count_thesis": 3569, "segments": {"T1": {}}} for i in range(1, 5)}
     est["bus"] = {"train_pct_err": 1.0, "val_pct_err": 1.0, "test_mean_abs_pct_err": 1.0,
                   "parameter_count_thesis": 3286}
     metrics = headline_metrics({"thesis": sup, "multi_mass": sup}, est)
     assert "segments" not in metrics["estimator"]["N1"]  # nested details stay in evaluate_details.json
+    assert metrics["supervised_rls"]["wltc_12t_torque_gain_floor_pct"] == 2.5  # |g|, whatever its sign
     for tv in THESIS_VALUES:
-        assert lookup(metrics, tv.metric) is not None, tv.metric
+        for key in (tv.metric, tv.floor):
+            assert not key or lookup(metrics, key) is not None, key
     md = comparison_markdown(metrics, "test")
     assert md.count("\n| ") == len(THESIS_VALUES) + 1
+
+
+def test_comparison_puts_the_torque_gain_floor_beside_the_figure():
+    values = (ThesisValue("err", "e.err", 5.0, "%", "<", "5.3", floor="e.floor"),
+              ThesisValue("bound", "e.err", 5.0, "%", "=", "4.4", floor="e.floor", floor_is_bound=True),
+              ThesisValue("count", "e.n", 3.0, "", "=", "5.6"))
+    rows = comparison_rows({"e": {"err": 6.0, "floor": 4.25, "n": 3}}, values)
+    assert rows[0]["floor"] == "4.25 %"
+    assert rows[1]["floor"] == "≥ 4.25 %"
+    assert rows[2]["floor"] == ""

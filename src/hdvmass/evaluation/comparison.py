@@ -32,16 +32,18 @@ def comparison_rows(metrics: Mapping[str, Any], values: tuple[ThesisValue, ...] 
         thesis = ("< " if tv.relation == "<" else "~ " if tv.relation == "~" else "") + _fmt(tv.value, tv.unit)
         if ours is None:
             rows.append({"quantity": tv.quantity, "source": tv.source, "thesis": thesis, "ours": "not run",
-                         "difference": "", "metric": tv.metric})
+                         "difference": "", "metric": tv.metric, "floor": ""})
             continue
         o = ours * tv.scale
+        floor = lookup(metrics, tv.floor) if tv.floor else None
         if tv.relation == "<":
             diff = "meets the bound" if o < tv.value else f"misses by {o - tv.value:.2f} pp"
         else:
             d = o - tv.value
             diff = ("+" if d >= 0 else "") + (f"{d:.0f}" if tv.unit == "" else f"{d:.2f} {'pp' if tv.unit == '%' else tv.unit}")
         rows.append({"quantity": tv.quantity, "source": tv.source, "thesis": thesis, "ours": _fmt(o, tv.unit),
-                     "difference": diff, "metric": tv.metric})
+                     "difference": diff, "metric": tv.metric,
+                     "floor": "" if floor is None else ("≥ " if tv.floor_is_bound else "") + _fmt(floor, "%")})
     return rows
 
 
@@ -53,10 +55,16 @@ def comparison_markdown(metrics: Mapping[str, Any], profile: str) -> str:
         "are from chapters 4-5 (`hdvmass.evaluation.thesis_values`). pp: percentage points. A `<` value is a",
         "bound the thesis states for every case; ours is the worst case.",
         "",
-        "| quantity | thesis | ours | difference | thesis source | metric |",
-        "|---|---|---|---|---|---|",
+        "Torque gain floor: the simulator draws a gain error g per run for the engine torque the ECU reports",
+        "(2 % std); no input reveals it. An exact estimator trusting that torque errs by |g| k on a window, k =",
+        "sum(F_t a) / (m sum(a^2)) from the simulator's true traction force and acceleration (about 1 under hard",
+        "acceleration, about 2 at 0.2 m/s^2; `hdvmass.evaluation.torque_floor`). The column gives the largest",
+        "|g| k among the windows behind a figure; `>=` marks |g| alone (k = 1), a lower bound.",
+        "",
+        "| quantity | thesis | ours | difference | torque gain floor | thesis source | metric |",
+        "|---|---|---|---|---|---|---|",
     ]
     for r in comparison_rows(metrics):
-        lines.append(f"| {r['quantity']} | {r['thesis']} | {r['ours']} | {r['difference']} | {r['source']} | "
-                     f"`{r['metric']}` |")
+        lines.append(f"| {r['quantity']} | {r['thesis']} | {r['ours']} | {r['difference']} | {r['floor']} | "
+                     f"{r['source']} | `{r['metric']}` |")
     return "\n".join(lines) + "\n"

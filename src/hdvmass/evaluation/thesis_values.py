@@ -19,6 +19,8 @@ class ThesisValue:
     relation: str      # "=" a reported value, "<" an upper bound the thesis states, "~" a round figure
     source: str        # section, table or figure
     scale: float = 1.0  # ours x scale -> the thesis's unit (a 0-1 share x 100 -> %)
+    floor: str = ""     # dotted key of the ECU torque gain floor under ours (%), "" where none applies
+    floor_is_bound: bool = False  # the floor is |g| alone (k = 1), a lower bound (no truth forces behind it)
 
 
 THESIS_VALUES: tuple[ThesisValue, ...] = (
@@ -27,9 +29,11 @@ THESIS_VALUES: tuple[ThesisValue, ...] = (
     ThesisValue("supervisor precision on the test windows", "supervisor.test_precision", 92.04, "%", "=",
                 "4.4", scale=100.0),
     ThesisValue("LSTM-supervised RLS error, WLTC class 2 at 12 t", "supervised_rls.wltc_12t_max_abs_pct_err_reliable",
-                5.0, "%", "=", "4.4, figure 4.6 (\"as good as 5 %\")"),
+                5.0, "%", "=", "4.4, figure 4.6 (\"as good as 5 %\")",
+                floor="supervised_rls.wltc_12t_torque_gain_floor_pct", floor_is_bound=True),
     *(ThesisValue(f"N{i} error in T1-T4, max over the loads in R{i}", f"estimator.N{i}.t1_t4_max_abs_pct_err", 5.0,
-                  "%", "<", f"5.3, figure 5.{3 + i}") for i in range(1, 5)),
+                  "%", "<", f"5.3, figure 5.{3 + i}", floor=f"estimator.N{i}.t1_t4_torque_gain_floor_max_pct")
+      for i in range(1, 5)),
     ThesisValue("bus 2 x 15 LSTM training error, 20 s sequences", "estimator.bus.train_pct_err", 3.0, "%", "=",
                 "table 5.3 (15 cells, 0.004, 0.95 / 500)"),
     ThesisValue("bus 2 x 15 LSTM validation error, 20 s sequences", "estimator.bus.val_pct_err", 2.0, "%", "=",

@@ -29,7 +29,7 @@ from tqdm import tqdm
 
 from hdvmass.errors import DataError
 from hdvmass.io.atomic import atomic_save
-from hdvmass.io.parquet import read_dataset
+from hdvmass.io.parquet import read_dataset, read_metadata
 
 __all__ = ["evaluate_all"]
 
@@ -59,6 +59,30 @@ def supervisor_checkpoint_path(models_dir: Path, variant: str) -> Path:
     return models_dir / ("supervisor.pt" if variant == "thesis" else f"supervisor_{variant}.pt")
 
 
+def _whole_cycle_gain(path: Path) -> float:
+    """The ECU torque gain error drawn for the whole-cycle WLTC run (the floor of its figures)."""
+    from hdvmass.evaluation.torque_floor import run_gains
+
+    scenarios = read_metadata(path)["scenarios"]
+    whole = [s for s in scenarios if s.get("split") == "whole_cycle"]
+    if len(whole) != 1:
+        raise DataError(f"{path}: expected one scenario with split 'whole_cycle', found {len(whole)}")
+    return float(run_gains(np.array([whole[0]["scenario_id"]]), scenarios, str(path))[0])
+
+
+def _wltc_gain_metrics(trace: Mapping[str, Any], gain: float) -> dict[str, float]:
+    """The WLTC run's torque gain error and the error where flagged reliable with it divided out."""
+    from hdvmass.evaluation.torque_floor import torque_implied_abs_pct_error
+
+    reliable = np.asarray(trace["reliable"], dtype=bool)
+    m_rls = np.asarray(trace["m_rls"], dtype=np.float64)
+    e = torque_implied_abs_pct_error(np.full(m_rls.shape, float(trace["mass_kg"])), m_rls, np.full(m_rls.shape, gain))
+    return {
+        "torque_gain_error_pct": gain * 100.0,
+        "supervised_max_abs_pct_err_reliable_vs_torque_implied": float(e[reliable].max()) if reliable.any() else float("nan"),
+    }
+
+
 def evaluate_supervisors(params: Mapping[str, Any], labelled_dir: Path, raw_dir: Path, models_dir: Path,
                          figures_dir: Path, plots_dir: Path) -> dict[str, Any]:
     from hdvmass.evaluation.figures import supervisor_figures
@@ -70,6 +94,7 @@ def evaluate_supervisors(params: Mapping[str, Any], labelled_dir: Path, raw_dir:
     sp = params["supervisor"]
     _say("supervisor: RLS over the whole WLTC class 2 run at 12 t")
     wltc = wltc_run(params, raw_dir)
+    wltc_gain = _whole_cycle_gain(raw_dir / f"{sp['wltc_dataset']}.parquet")
     unseen_table, unseen_meta = read_dataset(labelled_dir / f"{sp['unseen_dataset']}.parquet")
     out: dict[str, Any] = {}
     for variant, vcfg in sp["variants"].items():
@@ -91,6 +116,7 @@ def evaluate_supervisors(params: Mapping[str, Any], labelled_dir: Path, raw_dir:
         p_unseen = predict(ckpt.model, norm.transform(ux.x))
         unseen_mass = ux.windows["mass_kg"].to_numpy()
         wltc_metrics, trace = supervised_wltc(ckpt.model, norm, inputs, wltc, rate, thr, sp, params)
+        wltc_metrics.update(_wltc_gain_metrics(trace, wltc_gain))
         history = ckpt.extra.get("history")
         supervisor_figures(figures_dir, variant, history, x_test, y_test, p_test, arr, norm, inputs, thr, trace)
         _write_csv(plots_dir / "training" / f"supervisor_{variant}.csv", _history_table(history, path))
@@ -132,8 +158,37 @@ def _predict_windows(ckpt, path: Path, extra_columns: tuple[str, ...] = ()):
             {c: data.extra[c][parent] for c in extra_columns})
 
 
-def evaluate_estimators(models_dir: Path, prepared_dir: Path, figures_dir: Path, plots_dir: Path) -> dict[str, Any]:
+def _window_sensitivity(raw_path: Path, scenario_id: np.ndarray, t_start_s: np.ndarray, length_s: float,
+                        mass_kg: np.ndarray) -> np.ndarray:
+    """Per window: how strongly a torque gain error moves its least-squares mass (``gain_sensitivity``),
+    from the simulator's true traction force and acceleration over the window's time span."""
+    from hdvmass.evaluation.torque_floor import gain_sensitivity
+
+    cols = ["scenario_id", "t_s", "true_traction_force_n", "true_accel_mps2"]
+    try:
+        raw, meta = read_dataset(raw_path, columns=cols)
+    except (KeyError, ValueError) as exc:
+        raise DataError(f"{raw_path}: cannot read the truth columns {cols}: {exc}") from None
+    rate = float(meta["sample_rate_hz"])
+    n_steps = int(round(length_s * rate))
+    raw = raw[(raw["t_s"] >= t_start_s.min() - 0.5 / rate) & (raw["t_s"] < t_start_s.max() + length_s)]
+    runs = {int(k): g.sort_values("t_s") for k, g in raw.groupby("scenario_id")}
+    force = np.empty((t_start_s.size, n_steps))
+    accel = np.empty_like(force)
+    for i, (sid, t0) in enumerate(zip(scenario_id.astype(int), t_start_s)):
+        run = runs.get(int(sid))
+        first = -1 if run is None else int(np.searchsorted(run["t_s"].to_numpy(), t0 - 0.5 / rate))
+        if run is None or first + n_steps > len(run):
+            raise DataError(f"{raw_path}: run {sid} does not cover the window {t0:g} s + {length_s:g} s")
+        force[i] = run["true_traction_force_n"].to_numpy()[first:first + n_steps]
+        accel[i] = run["true_accel_mps2"].to_numpy()[first:first + n_steps]
+    return gain_sensitivity(force, accel, mass_kg)
+
+
+def evaluate_estimators(models_dir: Path, prepared_dir: Path, figures_dir: Path, plots_dir: Path,
+                        raw_dir: Path) -> dict[str, Any]:
     from hdvmass.evaluation import estimator_figures as ef
+    from hdvmass.evaluation.torque_floor import floor_summary, run_gains
     from hdvmass.io.train_estimator import _load_estimator
     from hdvmass.learning.estimator_eval import in_range, truck_test_errors
     from hdvmass.learning.metrics import abs_pct_error
@@ -153,19 +208,28 @@ def evaluate_estimators(models_dir: Path, prepared_dir: Path, figures_dir: Path,
         ef.training_curves_figure(figures_dir, name, history)
         res: dict[str, Any] = {"parameter_count_thesis": parameter_count_thesis(ckpt.net_config)}
         if ckpt.vehicle == "truck":
-            m, m_hat, _, extra = _predict_windows(ckpt, prepared_dir / "truck_test.parquet", ("segment",))
+            test_path = prepared_dir / "truck_test.parquet"
+            m, m_hat, _, extra = _predict_windows(ckpt, test_path, ("segment", "scenario_id", "t_s"))
             seg = extra["segment"].astype(int)
+            test_meta = read_metadata(test_path)
+            gain = run_gains(extra["scenario_id"], test_meta["scenarios"], str(test_path))
+            # t_s is the start of each prepared window (thesis 5.2: 10 s, what the truck networks read); a
+            # network on shorter sequences gets the sensitivity of the window its pieces came from
+            k = _window_sensitivity(raw_dir / "truck_test.parquet", extra["scenario_id"], extra["t_s"],
+                                    float(test_meta["sequence_s"]), m)
             lo, hi = float(ckpt.label_normaliser.x_min[0]), float(ckpt.label_normaliser.x_max[0])
             errs = truck_test_errors(m, m_hat, seg, (lo, hi))
             sel = in_range(m, lo, hi)
-            m, m_hat, seg = m[sel], m_hat[sel], seg[sel]
+            m, m_hat, seg, gain, k = m[sel], m_hat[sel], seg[sel], gain[sel], k[sel]
             e = abs_pct_error(m, m_hat)
             late = np.isin(seg, (5, 6))
+            early = ~late
             res.update({
                 "t1_t4_max_abs_pct_err": errs["T1_T4_max_ape_pct"],
                 "t1_t4_mean_abs_pct_err": errs["T1_T4_mean_ape_pct"],
                 "t5_t6_mean_abs_pct_err": float(e[late].mean()) if late.any() else float("nan"),
                 "t5_t6_max_abs_pct_err": float(e[late].max()) if late.any() else float("nan"),
+                **floor_summary(m[early], m_hat[early], gain[early], "t1_t4", k[early]),
                 "segments": errs["segments"],
                 "n_loads": len(errs["masses_kg"]),
             })
@@ -192,11 +256,14 @@ def evaluate_estimators(models_dir: Path, prepared_dir: Path, figures_dir: Path,
                 res[f"{which}_max_abs_pct_err"] = float(e.max())
                 if figure:
                     ef.bus_windows_figure(figures_dir, "validation", m[sel], m_hat[sel], figure)
-            m, m_hat, _, _ = _predict_windows(ckpt, prepared_dir / "bus_test.parquet")
+            test_path = prepared_dir / "bus_test.parquet"
+            m, m_hat, _, extra = _predict_windows(ckpt, test_path, ("scenario_id",))
+            gain = run_gains(extra["scenario_id"], read_metadata(test_path)["scenarios"], str(test_path))
             e = abs_pct_error(m, m_hat)
             res.update({
                 "test_mean_abs_pct_err": float(e.mean()),
                 "test_max_abs_pct_err": float(e.max()),
+                **floor_summary(m, m_hat, gain, "test"),
                 "test_by_mass_mean_abs_pct_err": {f"{mk:.0f}": float(e[m == mk].mean()) for mk in np.unique(m)},
             })
             ef.bus_windows_figure(figures_dir, "test", m, m_hat, "5.13")
@@ -242,6 +309,8 @@ def headline_metrics(supervisors: Mapping[str, Any], estimators: Mapping[str, An
             "wltc_12t_max_abs_pct_err_reliable": w["supervised_max_abs_pct_err_reliable"],
             "wltc_12t_reliable_share": w["reliable_share"],
             "wltc_12t_final_abs_pct_err": w["supervised_final_abs_pct_err"],
+            "wltc_12t_torque_gain_floor_pct": abs(w["torque_gain_error_pct"]),
+            "wltc_12t_max_abs_pct_err_reliable_vs_torque_implied": w["supervised_max_abs_pct_err_reliable_vs_torque_implied"],
         },
         "rls": {
             "wltc_12t_final_abs_pct_err": w["rls_final_abs_pct_err"],
@@ -272,7 +341,7 @@ def evaluate_all(params: Mapping[str, Any], labelled_dir: Path, raw_dir: Path, p
     figures_dir, plots_dir = reports_dir / "figures", reports_dir / "plots"
     figures_dir.mkdir(parents=True, exist_ok=True)
     supervisors = evaluate_supervisors(params, labelled_dir, raw_dir, supervisor_dir, figures_dir, plots_dir)
-    estimators = evaluate_estimators(estimator_dir, prepared_dir, figures_dir, plots_dir)
+    estimators = evaluate_estimators(estimator_dir, prepared_dir, figures_dir, plots_dir, raw_dir)
     metrics = _finite_or_none(headline_metrics(supervisors, estimators))
     details = _finite_or_none({"supervisors": supervisors, "estimators": estimators,
                                "profile": params.get("profile"), "wall_s": time.perf_counter() - t0})
