@@ -127,6 +127,7 @@ stages:
       - src/hdvmass/physics
       - src/hdvmass/scenarios
       - src/hdvmass/dataprep/__init__.py
+      - src/hdvmass/dataprep/derived.py
       - src/hdvmass/dataprep/tables.py
       - src/hdvmass/io/__init__.py
       - src/hdvmass/io/atomic.py

@@ -777,10 +777,11 @@ preprocess:
     sequence_s: 10
     features:
     - speed_mps
-    - accel_mps2
+    - accel_from_speed_mps2
     - engine_torque_nm
     - engine_speed_rpm
     - pedal_pct
+    derived_window_s: 0.4
   bus:
     rate_hz: 10
     sequence_s: 20
@@ -792,6 +793,7 @@ preprocess:
     - brake_pct
     - elevation_m
     - wind_mps
+    derived_window_s: 0.4
 rls:
   variant: sliding_window
   window_s: 120

@@ -27,11 +27,18 @@ preprocess:
   truck:             # inputs of the truck estimators N1-N4 (thesis 5.1), resampled (DESIGN §8)
     rate_hz: 10
     sequence_s: 10
-    features: [speed_mps, accel_mps2, engine_torque_nm, engine_speed_rpm, pedal_pct]
+    # Thesis 5.1: speed, acceleration, engine torque, engine speed, pedal. The acceleration here is the slope
+    # of the wheel speed (hdvmass.dataprep.derived), not the accelerometer: its per-run bias (0.02 m/s2 std)
+    # is 10 % of the 0.2 m/s2 of the T2 window, and with it N4's T1-T4 max error was 12.9 % (README,
+    # "Learned mass estimators"). features: [..., accel_mps2, ...] restores the accelerometer.
+    features: [speed_mps, accel_from_speed_mps2, engine_torque_nm, engine_speed_rpm, pedal_pct]
+    derived_window_s: 0.4   # the causal slope's window: 5 samples at 10 Hz (0.2 s lag)
   bus:               # inputs of the bus estimator (thesis 5.5)
     rate_hz: 10
     sequence_s: 20
+    # the accelerometer's a + g sin(grade) is the factor of the mass in the force balance on the bus's grades
     features: [engine_torque_nm, engine_speed_rpm, accel_mps2, speed_mps, brake_pct, elevation_m, wind_mps]
+    derived_window_s: 0.4
 
 rls:
   variant: sliding_window     # sliding_window | constant_forgetting | exponential_resetting | vahidi

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 import torch
 
+from hdvmass.dataprep.derived import source_columns
 from hdvmass.errors import DataError
 from hdvmass.estimation.regressors import RegressorConfig
 from hdvmass.learning.checkpoint import Checkpoint
@@ -108,9 +109,9 @@ def _estimator_ckpt(features, n_steps, rate_hz, seed=0):
     torch.manual_seed(seed)
     net = EstimatorNet(NetConfig(cell="lstm", hidden_units=8, n_layers=2, n_inputs=len(features))).eval()
     lo = {"speed_mps": 15.0, "accel_mps2": -1.0, "engine_torque_nm": -200.0, "engine_speed_rpm": 600.0,
-          "pedal_pct": 0.0}
+          "pedal_pct": 0.0, "accel_from_speed_mps2": -1.0}
     hi = {"speed_mps": 27.0, "accel_mps2": 1.0, "engine_torque_nm": 1000.0, "engine_speed_rpm": 2000.0,
-          "pedal_pct": 100.0}
+          "pedal_pct": 100.0, "accel_from_speed_mps2": 1.0}
     xn = MinMaxNormaliser(np.array([lo[f] for f in features]), np.array([hi[f] for f in features]), tuple(features))
     yn = MinMaxNormaliser(np.array([6800.0]), np.array([10800.0]), ("mass_kg",))
     extra = {"metrics": {"n_steps": n_steps, "rate_hz": rate_hz, "val_mape_pct": 3.0}}
@@ -118,15 +119,18 @@ def _estimator_ckpt(features, n_steps, rate_hz, seed=0):
 
 
 FEATURES = ("speed_mps", "accel_mps2", "engine_torque_nm", "engine_speed_rpm", "pedal_pct")
+# the pipeline's truck inputs: the acceleration derived from the speed (hdvmass.dataprep.derived)
+DERIVED_FEATURES = ("speed_mps", "accel_from_speed_mps2", "engine_torque_nm", "engine_speed_rpm", "pedal_pct")
 
 
+@pytest.mark.parametrize("features", [FEATURES, DERIVED_FEATURES], ids=["accelerometer", "speed_slope"])
 @pytest.mark.parametrize("window_start", ["onset", "rolling"])
-def test_learned_stream_equals_batch_windows(truck, log_9t, window_start):
+def test_learned_stream_equals_batch_windows(truck, log_9t, window_start, features):
     df = log_9t[0].iloc[::10].reset_index(drop=True)  # the network's own 10 Hz
-    ckpt = _estimator_ckpt(FEATURES, n_steps=40, rate_hz=10.0)
+    ckpt = _estimator_ckpt(features, n_steps=40, rate_hz=10.0)
     settings = LearnedSettings(n_steps=40, rate_hz=10.0, rel_std=0.03, window_start=window_start, hop_s=1.0,
                                accel_min_mps2=-1.0, max_windows=3)
-    log = check_log(df, truck, list(FEATURES) + ["gear"])
+    log = check_log(df, truck, source_columns(features) + ["gear"])
     batch = learned_trace(log, truck, ckpt, settings)
     stream = LearnedStream(truck, ckpt, settings)
     out = run_stream(stream, _rows(log))
@@ -134,6 +138,18 @@ def test_learned_stream_equals_batch_windows(truck, log_9t, window_start):
     np.testing.assert_allclose(out[:, 0], batch.mass_kg, rtol=1e-5)
     np.testing.assert_array_equal(out[:, 2].astype(bool), batch.reliable)
     assert batch.info["reliable_windows"] > 0
+
+
+def test_a_derived_input_needs_only_its_source_column(truck, log_9t):
+    df = log_9t[0].iloc[::10].reset_index(drop=True).drop(columns=["accel_mps2"])
+    ckpt = _estimator_ckpt(DERIVED_FEATURES, n_steps=40, rate_hz=10.0)
+    settings = LearnedSettings(n_steps=40, rate_hz=10.0, rel_std=0.03, window_start="rolling", hop_s=1.0)
+    log = check_log(df, truck, source_columns(DERIVED_FEATURES) + ["gear"])
+    assert np.isfinite(learned_trace(log, truck, ckpt, settings).mass_kg).all()
+    no_speed = check_log(df.drop(columns=["speed_mps"]), truck, ["engine_torque_nm", "engine_speed_rpm",
+                                                                    "pedal_pct", "gear"])
+    with pytest.raises(DataError, match=r"missing column\(s\) \['speed_mps'\]"):
+        learned_trace(no_speed, truck, ckpt, settings)
 
 
 def test_onset_windows_start_at_the_last_steady_sample():

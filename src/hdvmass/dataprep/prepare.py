@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from hdvmass.dataprep.derived import DEFAULT_WINDOW_S, add_derived, source_columns
 from hdvmass.dataprep.resample import resample_continuous, resample_discrete
 from hdvmass.dataprep.validate import validate_log
 from hdvmass.errors import ConfigError
@@ -88,7 +89,8 @@ def _resample_block(block: dict[str, np.ndarray], rate_in_hz: float, rate_out_hz
 
 def prepare_sequences(df: pd.DataFrame, scenarios: pd.DataFrame, features: Sequence[str], rate_in_hz: float,
                       rate_out_hz: float, sequence_s: float, name: str,
-                      segments_s: Sequence[tuple[float, float]] | None = None) -> pd.DataFrame:
+                      segments_s: Sequence[tuple[float, float]] | None = None,
+                      derived_window_s: float = DEFAULT_WINDOW_S) -> pd.DataFrame:
     """Windows of ``sequence_s`` for the learned estimators.
 
     Each run is resampled, then cut into non-overlapping windows from its
@@ -96,13 +98,16 @@ def prepare_sequences(df: pd.DataFrame, scenarios: pd.DataFrame, features: Seque
     the given (start, end) time segments (the T1-T6 of the truck test; a
     ``segment`` column numbers them from 1). ``split`` comes from the
     catalogue's scenario table. Runs of equal length are resampled together.
+    Derived features (``hdvmass.dataprep.derived``, e.g. the slope of the
+    speed) are computed on each whole resampled run, before it is cut.
     """
-    validate_log(df, list(features) + ["mass_kg"], rate_in_hz, name)
+    logged = source_columns(features)
+    validate_log(df, logged + ["mass_kg"], rate_in_hz, name)
     length = int(round(sequence_s * rate_out_hz))
     if length < 2:
         raise ConfigError(f"sequence_s = {sequence_s} at {rate_out_hz} Hz gives {length} samples: expected >= 2")
     split_of = scenarios.set_index("scenario_id")["split"]
-    keep = list(dict.fromkeys(list(features) + ["mass_kg", "t_s"]))
+    keep = list(dict.fromkeys(logged + ["mass_kg", "t_s"]))
     sizes = df.groupby("scenario_id", sort=True).size()
     order = np.argsort(df["scenario_id"].to_numpy(), kind="stable")
     sorted_df = df.iloc[order]
@@ -113,7 +118,8 @@ def prepare_sequences(df: pd.DataFrame, scenarios: pd.DataFrame, features: Seque
         rows = (offsets[idx][:, None] + np.arange(n_samples)[None, :]).ravel()
         block = {c: sorted_df[c].to_numpy()[rows].reshape(idx.size, n_samples) for c in keep if c != "t_s"}
         t_start = sorted_df["t_s"].to_numpy()[offsets[idx]]
-        r = _resample_block(block, rate_in_hz, rate_out_hz)
+        r = add_derived(_resample_block(block, rate_in_hz, rate_out_hz), features, rate_out_hz, derived_window_s)
+        r = {c: r[c] for c in dict.fromkeys([*features, "mass_kg"])}  # a derived feature's source only if a feature
         n_out = next(iter(r.values())).shape[1]
         if segments_s is None:
             spans = [(a, a + length, 0) for a in range(0, n_out - length + 1, length)]

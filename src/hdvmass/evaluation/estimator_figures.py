@@ -15,8 +15,11 @@ import pandas as pd  # noqa: E402
 from hdvmass.evaluation.figures import _save  # noqa: E402
 
 
-def test_window_figure(out_dir: Path, table: pd.DataFrame) -> Path:
-    """Figure 5.3: the WLTC test window T1-T6, speed, pedal and acceleration for the lightest and heaviest load."""
+def test_window_figure(out_dir: Path, table: pd.DataFrame, accel_column: str = "accel_mps2") -> Path:
+    """Figure 5.3: the WLTC test window T1-T6, speed, pedal and acceleration for the lightest and heaviest load.
+
+    ``accel_column``: the acceleration the networks read (the accelerometer or the slope of the speed).
+    """
     fig, ax = plt.subplots(3, 1, figsize=(9, 7), sharex=True)
     masses = sorted(table["mass_kg"].unique())
     for m, style in ((masses[0], "C0"), (masses[-1], "C3")):
@@ -24,7 +27,7 @@ def test_window_figure(out_dir: Path, table: pd.DataFrame) -> Path:
         label = f"{m / 1000:.1f} t"
         ax[0].plot(run["t_s"], run["speed_mps"] * 3.6, style, lw=1, label=label)
         ax[1].plot(run["t_s"], run["pedal_pct"], style, lw=1)
-        ax[2].plot(run["t_s"], run["accel_mps2"], style, lw=1)
+        ax[2].plot(run["t_s"], run[accel_column], style, lw=1)
     for seg, part in table.groupby("segment"):
         lo, hi = float(part["t_s"].min()), float(part["t_s"].max())
         for a in ax:
@@ -33,7 +36,7 @@ def test_window_figure(out_dir: Path, table: pd.DataFrame) -> Path:
     ax[0].set_ylabel("speed [km/h]")
     ax[0].legend(fontsize=8, loc="lower right")
     ax[1].set_ylabel("pedal [%]")
-    ax[2].set_ylabel("acceleration [m/s2]")
+    ax[2].set_ylabel("acceleration [m/s2]" + ("\n(slope of the speed)" if accel_column != "accel_mps2" else ""))
     ax[2].set_xlabel("WLTC class 2 time [s]")
     fig.suptitle("Truck test window T1-T6 on the WLTC class 2 cycle (cf. thesis fig. 5.3)", y=1.0)
     return _save(fig, out_dir / "truck_test_window.png")

@@ -142,7 +142,10 @@ def estimate_file(log_path: str | os.PathLike[str], vehicle: str, method: str, m
     if method == "lstm":
         assert ckpt is not None
         settings = batch.LearnedSettings.from_checkpoint(ckpt)
-        needed = list(dict.fromkeys([*ckpt.feature_names, "speed_mps", "gear"]))
+        from hdvmass.dataprep.derived import source_columns
+
+        # a derived input (the slope of the speed) is computed from its logged source
+        needed = list(dict.fromkeys([*source_columns(ckpt.feature_names), "speed_mps", "gear"]))
         log = check_log(df, veh, needed, name, max_gap_s)
         trace = batch.learned_trace(log, veh, ckpt, settings, config)
     else:

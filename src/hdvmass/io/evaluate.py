@@ -272,9 +272,14 @@ def evaluate_estimators(models_dir: Path, prepared_dir: Path, figures_dir: Path,
         out[name] = res
     if error_vs_load:
         ef.error_vs_load_figure(figures_dir, error_vs_load)
-        window, _ = read_dataset(prepared_dir / "truck_test.parquet",
-                                 columns=["t_s", "segment", "mass_kg", "speed_mps", "pedal_pct", "accel_mps2"])
-        ef.test_window_figure(figures_dir, window)
+        test_path = prepared_dir / "truck_test.parquet"
+        features = read_metadata(test_path).get("features", [])
+        accel = next((c for c in ("accel_mps2", "accel_from_speed_mps2") if c in features), None)
+        if accel is None or not {"speed_mps", "pedal_pct"} <= set(features):
+            raise DataError(f"{test_path}: the window figure needs speed_mps, pedal_pct and an acceleration among "
+                            f"the features, found {features}")
+        window, _ = read_dataset(test_path, columns=["t_s", "segment", "mass_kg", "speed_mps", "pedal_pct", accel])
+        ef.test_window_figure(figures_dir, window, accel)
     return out
 
 

@@ -9,6 +9,7 @@ from typing import Any
 from tqdm import tqdm
 
 from hdvmass.config import generate_config
+from hdvmass.dataprep.derived import DEFAULT_WINDOW_S
 from hdvmass.dataprep.prepare import Criteria, minmax_stats, prepare_sequences, prepare_supervisor
 from hdvmass.errors import ConfigError
 from hdvmass.io.parquet import read_dataset, scenario_table, write_dataset
@@ -56,8 +57,11 @@ def preprocess_all(params: dict[str, Any], raw_dir: Path, out_dir: Path) -> dict
             seq_s = spec.segment_s if isinstance(spec, CycleTestSpec) else float(group["sequence_s"])
             if isinstance(spec, EstimatorSpec) and seq_s > spec.duration_s:
                 raise ConfigError(f"preprocess.truck.sequence_s = {seq_s}: longer than the {spec.duration_s} s runs")
-            out = prepare_sequences(df, sc, features, rate, float(group["rate_hz"]), seq_s, name, segments)
-            prov.update(sample_rate_hz=float(group["rate_hz"]), sequence_s=seq_s, features=features)
+            derived_s = float(group.get("derived_window_s", DEFAULT_WINDOW_S))
+            out = prepare_sequences(df, sc, features, rate, float(group["rate_hz"]), seq_s, name, segments,
+                                    derived_window_s=derived_s)
+            prov.update(sample_rate_hz=float(group["rate_hz"]), sequence_s=seq_s, features=features,
+                        derived_window_s=derived_s)
             if (out["split"] == "train").any():
                 stats = minmax_stats(out, features)
                 (out_dir / f"{name}.norm.json").parent.mkdir(parents=True, exist_ok=True)

@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from hdvmass.dataprep.derived import DEFAULT_WINDOW_S
 from hdvmass.io.atomic import atomic_save
 from hdvmass.errors import ConfigError, DataError
 from hdvmass.learning.estimator_config import EstimatorSpec, estimator_specs
@@ -76,6 +77,7 @@ class EstimatorData:
     rate_hz: float
     stats: dict[str, list[float]]  # {column: [min, max]} over the training windows
     extra: dict[str, np.ndarray]  # other per-window columns (segment, scenario_id)
+    derived_window_s: float = DEFAULT_WINDOW_S  # slope window of the derived features (hdvmass.dataprep.derived)
 
 
 def load_estimator_data(
@@ -116,6 +118,7 @@ def load_estimator_data(
         rate_hz=float(rate),
         stats=stats,
         extra={c: first[c].to_numpy() for c in extra_columns},
+        derived_window_s=float(meta.get("derived_window_s", DEFAULT_WINDOW_S)),
     )
 
 
@@ -208,7 +211,9 @@ def train_network(
             parameter_count_torch=parameter_count_torch(result.model),
             torch_threads=int(torch.get_num_threads()),
         )
+        # the slope window travels with the model: a sensor derives its inputs from a log the same way
         extra = {"name": spec.name, "dataset": spec.dataset, "spec": spec.to_params(),
+                 "derived_window_s": data.derived_window_s,
                  "metrics": {k: v for k, v in summary.items() if k != "wall_s"},
                  "history": result.history.to_dict()}
 

@@ -30,6 +30,7 @@ import numpy as np
 import pandas as pd
 from scipy.signal import lfilter
 
+from hdvmass.dataprep.derived import add_derived, derived_window_s, source_columns
 from hdvmass.dataprep.resample import resample_continuous, resample_discrete
 from hdvmass.errors import ConfigError, DataError
 from hdvmass.estimation import rls
@@ -408,14 +409,20 @@ def learned_trace(log: CheckedLog, vehicle: VehicleParams, estimator: Checkpoint
 
     if estimator.kind != "estimator" or estimator.label_normaliser is None:
         raise ConfigError("lstm: expected an estimator checkpoint with its label normalisation")
-    missing = [f for f in estimator.feature_names if f not in log.signals]
+    features = list(estimator.feature_names)
+    logged = source_columns(features)
+    missing = [f for f in logged if f not in log.signals]
     if missing:
         raise DataError(f"{log.name}: missing column(s) {missing}; the network's inputs are "
-                        f"{list(estimator.feature_names)}")
+                        f"{features} (derived ones from {logged})")
     rate_m = settings.rate_hz
     _check_rate(log, rate_m, "network")
-    x = np.stack([log.signals[f].astype(float) for f in estimator.feature_names], axis=0)
-    xr = resample_continuous(x, log.rate_hz, rate_m).T.astype(np.float32)   # (N, F)
+    x = np.stack([log.signals[f].astype(float) for f in logged], axis=0)
+    xl = resample_continuous(x, log.rate_hz, rate_m)   # (F_logged, N)
+    # derived inputs at the network's rate over the whole log, as preprocess does over a whole run
+    cols = add_derived({f: xl[i][None] for i, f in enumerate(logged)}, features, rate_m,
+                       derived_window_s(estimator))
+    xr = np.stack([cols[f][0] for f in features], axis=-1).astype(np.float32)   # (N, F)
     n_m = xr.shape[0]
     n_steps = settings.n_steps
     if n_m < n_steps:
@@ -423,16 +430,16 @@ def learned_trace(log: CheckedLog, vehicle: VehicleParams, estimator: Checkpoint
                         f"{n_steps / rate_m:g} s window")
     crit_cols = {c: resample_discrete(log.signals[c], log.rate_hz, rate_m)[:n_m] for c in
                  ("gear", "clutch_engaged", "brake_pct") if c in log.signals}
-    speed = xr[:, estimator.feature_names.index("speed_mps")].astype(float) if "speed_mps" in \
-        estimator.feature_names else resample_continuous(log.signals["speed_mps"], log.rate_hz, rate_m)[:n_m]
+    speed = xr[:, features.index("speed_mps")].astype(float) if "speed_mps" in \
+        features else resample_continuous(log.signals["speed_mps"], log.rate_hz, rate_m)[:n_m]
     crit_cols["speed_mps"] = speed
     masked = resample_discrete(log.masked, log.rate_hz, rate_m)[:n_m]
     ok = ~masked
     if settings.require_criteria:
         ok &= config.criteria_for(vehicle).mask(pd.DataFrame(crit_cols))
     pedal = None
-    if "pedal_pct" in estimator.feature_names:
-        pedal = xr[:, estimator.feature_names.index("pedal_pct")].astype(float)
+    if "pedal_pct" in features:
+        pedal = xr[:, features.index("pedal_pct")].astype(float)
     elif "pedal_pct" in log.signals:
         pedal = resample_continuous(log.signals["pedal_pct"], log.rate_hz, rate_m)[:n_m]
     start_mass = float(np.mean([estimator.label_normaliser.x_min[0], estimator.label_normaliser.x_max[0]]))

@@ -47,6 +47,7 @@ from typing import NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
 
+from hdvmass.dataprep.derived import DERIVED, CausalSlope, derived_window_s
 from hdvmass.errors import ConfigError, DataError
 from hdvmass.learning.checkpoint import Checkpoint
 from hdvmass.physics.vehicle import VehicleParams
@@ -256,6 +257,11 @@ class LearnedStream:
             raise ConfigError("lstm: the estimator checkpoint carries no input/label normalisation")
         self.settings = settings
         self.features = estimator.feature_names
+        # derived inputs (the slope of the speed), computed from their source sample by sample, as the batch path
+        self._sources = [DERIVED.get(f, f) for f in self.features]
+        window_s = derived_window_s(estimator)
+        self._slopes = {i: CausalSlope(settings.rate_hz, window_s) for i, f in enumerate(self.features)
+                        if f in DERIVED}
         if "speed_mps" not in self.features:
             raise ConfigError(f"lstm stream: the network's inputs {list(self.features)} lack speed_mps")
         self.rolling = settings.window_start == "rolling" or "pedal_pct" not in self.features
@@ -280,6 +286,8 @@ class LearnedStream:
         self.reset()
 
     def reset(self) -> None:
+        for slope in self._slopes.values():
+            slope.reset()
         self._state = self.net.zero_state(self.n_rows)
         self._k = 0
         self._start = np.full(self.n_rows, -1, dtype=np.int64)  # -1: free
@@ -311,7 +319,10 @@ class LearnedStream:
         return all(abs(p[i + 1] - p[i]) < step for i in range(len(p) - 2))
 
     def update(self, sample: Mapping[str, float]) -> Estimate:
-        x = np.array([_value(sample, f) for f in self.features], dtype=np.float32)
+        raw = [_value(sample, f) for f in self._sources]
+        for i, slope in self._slopes.items():
+            raw[i] = slope.update(raw[i])
+        x = np.array(raw, dtype=np.float32)
         finite = bool(np.isfinite(x).all())
         if not finite:
             x = np.nan_to_num(x)
