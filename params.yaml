@@ -529,6 +529,16 @@ supervisor:
       - accel_mps2
       - excitation_db
       - mass_hat_rate_pct_per_s
+    gain_free:
+      train_dataset: supervisor_multi
+      label: label_gain_free
+      inputs:
+      - speed_mps
+      - engine_speed_rpm
+      - engine_torque_nm
+      - accel_mps2
+      - excitation_db
+      - mass_hat_rate_pct_per_s
 train_estimator:
   seed: 20240614
   n_jobs: 2

@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import numpy as np
+import pytest
+
 from hdvmass.evaluation.comparison import comparison_markdown, comparison_rows, lookup
 from hdvmass.evaluation.thesis_values import THESIS_VALUES, ThesisValue
 from hdvmass.io.evaluate import headline_metrics
@@ -34,7 +37,8 @@ def test_every_thesis_value_names_a_metric_the_stage_writes():
            "wltc_12t": {"supervised_max_abs_pct_err_reliable": 3.0, "reliable_share": 0.2,
                         "supervised_final_abs_pct_err": 1.0, "rls_final_abs_pct_err": 2.0,
                         "rls_mean_abs_pct_err": 4.0, "torque_gain_error_pct": -2.5,
-                        "supervised_max_abs_pct_err_reliable_vs_torque_implied": 0.5}}
+                        "supervised_max_abs_pct_err_reliable_vs_torque_implied": 0.5,
+                        "supervised_p95_abs_pct_err_reliable": 2.0, "supervised_share_within_3pct_reliable": 0.99}}
     est = {f"N{i}": {"t1_t4_max_abs_pct_err": 1.0, "t1_t4_mean_abs_pct_err": 1.0, "t5_t6_mean_abs_pct_err": 1.0,
                      "t1_t4_torque_gain_floor_max_pct": 2.0, "t1_t4_max_abs_pct_err_vs_torque_implied": 0.5,
                      "parameter_count_thesis": 3569, "segments": {"T1": {}}} for i in range(1, 5)}
@@ -58,3 +62,18 @@ def test_comparison_puts_the_torque_gain_floor_beside_the_figure():
     assert rows[0]["floor"] == "4.25 %"
     assert rows[1]["floor"] == "≥ 4.25 %"
     assert rows[2]["floor"] == ""
+
+
+def test_wltc_metrics_give_the_spread_over_the_reliable_samples():
+    from hdvmass.io.evaluate import _wltc_gain_metrics
+
+    m = 12000.0
+    err_pct = np.array([0.0, 1.0, 2.0, 4.0, 10.0])
+    trace = {"m_rls": m * (1 + err_pct / 100), "mass_kg": m,
+             "reliable": np.array([True, True, True, True, False])}
+    out = _wltc_gain_metrics(trace, 0.02)
+    assert out["torque_gain_error_pct"] == pytest.approx(2.0)
+    assert out["supervised_share_within_3pct_reliable"] == pytest.approx(0.75)  # the 10 % sample is not reliable
+    assert out["supervised_p95_abs_pct_err_reliable"] == pytest.approx(np.percentile([0, 1, 2, 4], 95))
+    # against m (1 + g): the 4 % sample is 2 % off, the 0 % one 2 % off the other way
+    assert out["supervised_max_abs_pct_err_reliable_vs_torque_implied"] == pytest.approx(2.0)

@@ -93,3 +93,31 @@ def test_labels_and_balanced_split():
     assert max(means) - min(means) < 0.05  # similar share of ones in every split
     with pytest.raises(ConfigError, match="rls.split"):
         balanced_window_split(share, (0.8, 0.3, 0.1), rng)
+
+
+def test_the_gain_free_label_sees_through_the_torque_gain_error(tmp_path):
+    """Simulator = RLS model except the ECU torque (gain error 5 % std, offset): the thesis label follows the
+    gain draw, the gain-free label only the excitation, so it is 1 once the window holds data."""
+    from hdvmass.config import compose_params, generate_config
+    from hdvmass.io.generate import generate_all
+    from hdvmass.io.parquet import read_dataset, scenario_table
+    from hdvmass.io.preprocess import preprocess_all
+    from hdvmass.io.rls_label import label_all
+
+    p = compose_params(["profile=smoke", "effects=ideal", "effects.ecu_torque_error=true",
+                        "vehicles.truck.sensors.torque_gain_error_std=0.05"])
+    p["sim"]["n_jobs"] = 1
+    # the ideal simulator has a lossless driveline: so must the regressor
+    p["rls"]["regressors"].update(accel_source="accelerometer", driveline_efficiency=False)
+    generate_all(generate_config(p), tmp_path / "raw")
+    preprocess_all(p, tmp_path / "raw", tmp_path / "prepared")
+    label_all(p, tmp_path / "prepared", tmp_path / "labelled", tmp_path / "rls_label.json", tmp_path / "v.md")
+    table, meta = read_dataset(tmp_path / "labelled" / "supervisor_multi.parquet")
+    late = table[table["usable"] & (table["t_s"] >= float(p["rls"]["window_s"]))]
+    assert late["label_gain_free"].mean() > 0.99
+    gains = scenario_table(meta).set_index("scenario_id")["torque_gain_error"]
+    share = late.groupby("scenario_id")["label"].mean()
+    off = gains.loc[share.index].abs() > 0.04
+    assert off.any(), "the draw gave no run with a gain error above 4 %; pick another seed"
+    # a run whose torque reads more than 4 % wrong is never within 3 % by the thesis label
+    assert (share[off] < 0.05).all()

@@ -36,3 +36,7 @@ variants:
   mass_free:                # no mass input: excitation and the RLS estimate's rate of change instead
     train_dataset: supervisor
     inputs: [speed_mps, engine_speed_rpm, engine_torque_nm, accel_mps2, excitation_db, mass_hat_rate_pct_per_s]
+  gain_free:                # beyond the thesis: label = the RLS on the torque without the run's ECU gain error and
+    train_dataset: supervisor_multi   # offset within 3 %, i.e. "the excitation sufficed"; the mass_free inputs,
+    label: label_gain_free            # across 7-13 t. The thesis label is mostly set by that gain error (README)
+    inputs: [speed_mps, engine_speed_rpm, engine_torque_nm, accel_mps2, excitation_db, mass_hat_rate_pct_per_s]

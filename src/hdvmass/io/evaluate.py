@@ -71,15 +71,21 @@ def _whole_cycle_gain(path: Path) -> float:
 
 
 def _wltc_gain_metrics(trace: Mapping[str, Any], gain: float) -> dict[str, float]:
-    """The WLTC run's torque gain error and the error where flagged reliable with it divided out."""
+    """The WLTC run's torque gain error, the error against the torque-implied mass where flagged reliable,
+    and the spread of the error over the reliable samples."""
     from hdvmass.evaluation.torque_floor import torque_implied_abs_pct_error
 
     reliable = np.asarray(trace["reliable"], dtype=bool)
     m_rls = np.asarray(trace["m_rls"], dtype=np.float64)
     e = torque_implied_abs_pct_error(np.full(m_rls.shape, float(trace["mass_kg"])), m_rls, np.full(m_rls.shape, gain))
+    # the max over the reliable samples is one sample; the spread over them says how typical it is
+    err = np.abs(m_rls - float(trace["mass_kg"])) / float(trace["mass_kg"]) * 100.0
+    some = bool(reliable.any())
     return {
         "torque_gain_error_pct": gain * 100.0,
-        "supervised_max_abs_pct_err_reliable_vs_torque_implied": float(e[reliable].max()) if reliable.any() else float("nan"),
+        "supervised_max_abs_pct_err_reliable_vs_torque_implied": float(e[reliable].max()) if some else float("nan"),
+        "supervised_p95_abs_pct_err_reliable": float(np.percentile(err[reliable], 95)) if some else float("nan"),
+        "supervised_share_within_3pct_reliable": float((err[reliable] <= 3.0).mean()) if some else float("nan"),
     }
 
 
@@ -100,19 +106,20 @@ def evaluate_supervisors(params: Mapping[str, Any], labelled_dir: Path, raw_dir:
     for variant, vcfg in sp["variants"].items():
         _say(f"supervisor {variant}: test windows, unseen masses, WLTC")
         inputs = list(vcfg["inputs"])
+        label = str(vcfg.get("label", "label"))
         table, meta = read_dataset(labelled_dir / f"{vcfg['train_dataset']}.parquet")
         path = supervisor_checkpoint_path(models_dir, variant)
         ckpt = load_checkpoint(path, expected_kind="supervisor", expected_vehicle=meta["vehicle"]["name"],
                                expected_feature_names=inputs)
         thr, rate = float(ckpt.extra["threshold"]), float(ckpt.extra["rate_hz"])
         norm = ckpt.input_normaliser
-        arr = supervisor_arrays(table, inputs, float(meta["sample_rate_hz"]), rate)
+        arr = supervisor_arrays(table, inputs, float(meta["sample_rate_hz"]), rate, label)
         test = arr.windows["split"].to_numpy() == "test"
         if not test.any():
             raise DataError(f"{labelled_dir / vcfg['train_dataset']}.parquet: no test windows")
         x_test, y_test = norm.transform(arr.x[test]), arr.y[test]
         p_test = predict(ckpt.model, x_test)
-        ux = supervisor_arrays(unseen_table, inputs, float(unseen_meta["sample_rate_hz"]), rate)
+        ux = supervisor_arrays(unseen_table, inputs, float(unseen_meta["sample_rate_hz"]), rate, label)
         p_unseen = predict(ckpt.model, norm.transform(ux.x))
         unseen_mass = ux.windows["mass_kg"].to_numpy()
         wltc_metrics, trace = supervised_wltc(ckpt.model, norm, inputs, wltc, rate, thr, sp, params)
@@ -130,7 +137,16 @@ def evaluate_supervisors(params: Mapping[str, Any], labelled_dir: Path, raw_dir:
                 "supervised_err_pct": (trace["m_sup"][::step] - m) / m * 100,
                 "reliable": trace["reliable"][::step].astype(int),
             }))
+        against_thesis_label = {}
+        if label != "label":
+            # the same flags judged by the thesis's label (RLS within 3 % of the truth, gain error and all)
+            y_thesis = supervisor_arrays(table, inputs, float(meta["sample_rate_hz"]), rate).y[test]
+            u_thesis = supervisor_arrays(unseen_table, inputs, float(unseen_meta["sample_rate_hz"]), rate).y
+            against_thesis_label = {"test_thesis_label": scores(p_test, y_thesis, thr),
+                                    "unseen_masses_thesis_label": scores(p_unseen, u_thesis, thr)}
         out[variant] = {
+            "label": label,
+            **against_thesis_label,
             "threshold": thr,
             "test": scores(p_test, y_test, thr),
             "unseen_masses": scores(p_unseen, ux.y, thr),
@@ -306,6 +322,9 @@ def headline_metrics(supervisors: Mapping[str, Any], estimators: Mapping[str, An
             v: {"test_accuracy": r["test"]["accuracy"], "test_precision": r["test"]["precision"],
                 "test_recall": r["test"]["recall"], "unseen_mass_precision": r["unseen_masses"]["precision"],
                 "unseen_mass_recall": r["unseen_masses"]["recall"],
+                **({"unseen_mass_precision_thesis_label": r["unseen_masses_thesis_label"]["precision"],
+                    "unseen_mass_recall_thesis_label": r["unseen_masses_thesis_label"]["recall"]}
+                   if "unseen_masses_thesis_label" in r else {}),
                 "wltc_12t_reliable_share": r["wltc_12t"]["reliable_share"],
                 "wltc_12t_max_abs_pct_err_reliable": r["wltc_12t"]["supervised_max_abs_pct_err_reliable"]}
             for v, r in supervisors.items() if v != "thesis"
@@ -315,6 +334,8 @@ def headline_metrics(supervisors: Mapping[str, Any], estimators: Mapping[str, An
             "wltc_12t_reliable_share": w["reliable_share"],
             "wltc_12t_final_abs_pct_err": w["supervised_final_abs_pct_err"],
             "wltc_12t_torque_gain_floor_pct": abs(w["torque_gain_error_pct"]),
+            "wltc_12t_p95_abs_pct_err_reliable": w["supervised_p95_abs_pct_err_reliable"],
+            "wltc_12t_share_within_3pct_reliable": w["supervised_share_within_3pct_reliable"],
             "wltc_12t_max_abs_pct_err_reliable_vs_torque_implied": w["supervised_max_abs_pct_err_reliable_vs_torque_implied"],
         },
         "rls": {

@@ -17,7 +17,7 @@ from hdvmass.errors import ConfigError
 from hdvmass.estimation.labelling import (VARIANTS, balanced_window_split, estimate_mass,
                                          estimate_mass_and_regressors, excitation_features, reliability_labels)
 from hdvmass.estimation.regressors import REQUIRED
-from hdvmass.io.parquet import read_dataset, write_dataset
+from hdvmass.io.parquet import read_dataset, scenario_table, write_dataset
 from hdvmass.physics.vehicle import VehicleParams
 
 SUPERVISOR_INPUTS = ["speed_mps", "engine_speed_rpm", "engine_torque_nm", "accel_mps2"]  # thesis 4.2, + m_hat
@@ -53,6 +53,15 @@ def label_dataset(params: dict[str, Any], rp: dict[str, Any], prepared: Path, ou
     mass = w["mass_kg"].astype(float)
     m_hat, phi = estimate_mass_and_regressors(w, usable, vehicle, rate, rp)
     label = reliability_labels(m_hat, mass, float(rp["reliable_threshold_pct"]))
+    # Beyond the thesis: the same RLS on the torque with the run's ECU gain error and offset taken out
+    # (the simulator stores both). Its label says whether the excitation sufficed, whatever the sensor's
+    # error, which no input reveals and which sets most of the thesis label (README, "Supervisor").
+    sc = scenario_table(meta).set_index("scenario_id").loc[ids]
+    gain = sc["torque_gain_error"].to_numpy(dtype=np.float64)[:, None]
+    offset = sc["torque_offset_nm"].to_numpy(dtype=np.float64)[:, None]
+    exact = {**w, "engine_torque_nm": (w["engine_torque_nm"] - offset) / (1.0 + gain)}
+    m_hat_exact, _ = estimate_mass_and_regressors(exact, usable, vehicle, rate, rp)
+    label_gain_free = reliability_labels(m_hat_exact, mass, float(rp["reliable_threshold_pct"]))
     extra = excitation_features(phi, m_hat, rate, float(rp["window_s"]))
     # thesis 4.2: 2 min sequences; 8 x 3000 s -> 200 windows, split 80/10/10 with balanced labels
     length = int(round(float(rp["supervisor_sequence_s"]) * rate))
@@ -80,6 +89,7 @@ def label_dataset(params: dict[str, Any], rp: dict[str, Any], prepared: Path, ou
         "mass_kg": mass[:, :t_used].ravel().astype(np.float32),
         "usable": usable[:, :t_used].ravel(),
         "label": label[:, :t_used].ravel(),
+        "label_gain_free": label_gain_free[:, :t_used].ravel(),
     })
     prov = {"source": str(prepared), "vehicle": meta["vehicle"], "sample_rate_hz": rate, "rls": rp,
             "scenarios": meta["scenarios"]}
@@ -96,6 +106,7 @@ def label_dataset(params: dict[str, Any], rp: dict[str, Any], prepared: Path, ou
     metrics = {
         "reliable_share": float(label.mean()),
         "reliable_share_usable": float(label[usable].mean()) if usable.any() else 0.0,
+        "reliable_share_gain_free": float(label_gain_free.mean()),
         "reliable_share_by_split": by_split,
         "windows": {s: int((split_of_window == s).sum()) for s in ("train", "val", "test")},
         "torque_gain_error_abs_mean_pct": float(np.mean(np.abs(gain)) * 100),

@@ -100,10 +100,11 @@ def _train_variant(job: tuple) -> tuple[str, dict[str, Any]]:
     rate = float(sp["rate_hz"])
     unseen_table, unseen_meta = read_dataset(labelled_dir / f"{sp['unseen_dataset']}.parquet")
     inputs = list(vcfg["inputs"])
+    label = str(vcfg.get("label", "label"))  # label_gain_free: excitation, without the torque's gain error
     table, meta = read_dataset(labelled_dir / f"{vcfg['train_dataset']}.parquet")
     rate_in = float(meta["sample_rate_hz"])
     norm = normaliser_from_stats(meta["normalisation"], inputs)
-    arr = supervisor_arrays(table, inputs, rate_in, rate)
+    arr = supervisor_arrays(table, inputs, rate_in, rate, label)
     split = arr.windows["split"].to_numpy()
     empty = [s for s in ("train", "val", "test") if not (split == s).any()]
     if empty:
@@ -112,7 +113,8 @@ def _train_variant(job: tuple) -> tuple[str, dict[str, Any]]:
     ys = {s: arr.y[split == s] for s in ("train", "val", "test")}
     net = NetConfig.from_dict({**net_cfg.to_dict(), "n_inputs": len(inputs)})
     train_cfg = TrainConfig.from_dict(dict(sp["train"]))
-    run_params = {"variant": variant, "inputs": inputs, "train_dataset": vcfg["train_dataset"], "rate_hz": rate,
+    run_params = {"variant": variant, "inputs": inputs, "train_dataset": vcfg["train_dataset"], "label": label,
+                  "rate_hz": rate,
                   "net": net.to_dict(), "train": train_cfg.to_dict(), "profile": params.get("profile")}
     t0 = time.perf_counter()
     with tracking.training_run(EXPERIMENT, f"supervisor_{variant}", run_params) as run:
@@ -129,7 +131,7 @@ def _train_variant(job: tuple) -> tuple[str, dict[str, Any]]:
         train_s = time.perf_counter() - t0
         thr = choose_threshold(predict(res.model, xs["val"]), ys["val"], float(sp["target_precision"]))
         test = scores(predict(res.model, xs["test"]), ys["test"], thr)
-        ux = supervisor_arrays(unseen_table, inputs, float(unseen_meta["sample_rate_hz"]), rate)
+        ux = supervisor_arrays(unseen_table, inputs, float(unseen_meta["sample_rate_hz"]), rate, label)
         unseen_p = predict(res.model, norm.transform(ux.x))
         unseen = scores(unseen_p, ux.y, thr)
         per_mass = {f"{m:.0f}": scores(unseen_p[ux.windows["mass_kg"].to_numpy() == m],
@@ -140,7 +142,7 @@ def _train_variant(job: tuple) -> tuple[str, dict[str, Any]]:
         save_checkpoint(ckpt, res.model, vehicle=meta["vehicle"]["name"], feature_names=inputs,
                         input_normaliser=norm,
                         extra={"kind_detail": f"supervisor/{variant}", "variant": variant, "rate_hz": rate,
-                               "threshold": thr, "train_dataset": vcfg["train_dataset"],
+                               "threshold": thr, "train_dataset": vcfg["train_dataset"], "label": label,
                                "history": res.history.to_dict(), "best_epoch": int(res.best_epoch)})
         # a stored checkpoint must load without running code from the file
         load_checkpoint(ckpt, expected_kind="supervisor", expected_vehicle=meta["vehicle"]["name"],
@@ -152,7 +154,7 @@ def _train_variant(job: tuple) -> tuple[str, dict[str, Any]]:
         run.log_final(final)
         run.log_model_file(ckpt)
     result = {
-        "train_dataset": vcfg["train_dataset"], "inputs": inputs, "threshold": thr,
+        "train_dataset": vcfg["train_dataset"], "inputs": inputs, "label": label, "threshold": thr,
         "test": test, "unseen_masses": unseen, "unseen_by_mass": per_mass, "wltc_12t": wltc_metrics,
         "epochs": len(res.history), "best_epoch": res.best_epoch, "train_s": round(train_s, 1),
         "params_thesis": parameter_count_thesis(net), "params_torch": parameter_count_torch(res.model),

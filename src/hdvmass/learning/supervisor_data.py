@@ -10,6 +10,7 @@ import pandas as pd
 
 from hdvmass.dataprep.resample import resample_continuous, resample_discrete
 from hdvmass.dataprep.tables import windows_to_array
+from hdvmass.errors import DataError
 from hdvmass.learning.normalise import MinMaxNormaliser
 
 
@@ -22,10 +23,12 @@ class SupervisorArrays:
 
 
 def supervisor_arrays(table: pd.DataFrame, inputs: Sequence[str], rate_in_hz: float,
-                      rate_out_hz: float) -> SupervisorArrays:
-    """Windows of the labelled table with inputs anti-alias resampled and labels held."""
+                      rate_out_hz: float, label: str = "label") -> SupervisorArrays:
+    """Windows of the labelled table with inputs anti-alias resampled and labels (column ``label``) held."""
+    if label not in table.columns:
+        raise DataError(f"labelled table: no label column {label!r}; it has {sorted(table.columns)}")
     x, first = windows_to_array(table, list(inputs))
-    y, _ = windows_to_array(table, ["label"])
+    y, _ = windows_to_array(table, [label])
     u, _ = windows_to_array(table.assign(usable=table["usable"].astype(np.float32)), ["usable"])
     # resample along time (axis 1): the helpers work on the last axis
     xr = resample_continuous(np.moveaxis(x, 1, -1), rate_in_hz, rate_out_hz)
