@@ -51,9 +51,11 @@ from hdvmass.sensor.config import RlsSensorConfig  # noqa: E402
 from hdvmass.sensor.log_check import check_log  # noqa: E402
 from hdvmass.sensor.recurrent_step import RecurrentStep  # noqa: E402
 from hdvmass.sensor.simlogs import random_pedal_logs  # noqa: E402
+from hdvmass.dataprep.derived import source_columns  # noqa: E402
 from hdvmass.sensor.streaming import LearnedStream, RlsStream, SupervisedRlsStream  # noqa: E402
 
-EST_FEATURES = ("speed_mps", "accel_mps2", "engine_torque_nm", "engine_speed_rpm", "pedal_pct")
+# the pipeline's truck inputs (conf/config.yaml preprocess.truck.features): the slope of the speed is derived
+EST_FEATURES = ("speed_mps", "accel_from_speed_mps2", "engine_torque_nm", "engine_speed_rpm", "pedal_pct")
 SUP_FEATURES = ("speed_mps", "engine_speed_rpm", "engine_torque_nm", "accel_mps2", "mass_hat_kg")
 
 
@@ -175,7 +177,7 @@ def main(argv: list[str] | None = None) -> int:
         check_log(df, veh, rls_required(cfg0) + ["accel_mps2"]), veh, sup_ck, SupervisorSettings(10.0, 0.5), cfg0))
     for policy in ("onset", "rolling"):
         res["batch_s"][f"lstm_{policy}"] = timed(lambda: learned_trace(
-            check_log(df, veh, list(EST_FEATURES) + ["gear"]), veh, est_ck,
+            check_log(df, veh, source_columns(EST_FEATURES) + ["gear"]), veh, est_ck,
             LearnedSettings.from_checkpoint(est_ck, window_start=policy)))
     from hdvmass.cli import main as cli_main
 

@@ -98,18 +98,29 @@ def add_derived(block: Mapping[str, np.ndarray], features: list[str] | tuple[str
 
 
 class CausalSlope:
-    """:func:`causal_slope` one sample at a time (a streaming sensor's derived input)."""
+    """:func:`causal_slope` one sample at a time (a streaming sensor's derived input).
+
+    The per-length kernels are precomputed and applied in plain floats: this
+    runs once per sample beside a network step of a few microseconds.
+    """
 
     def __init__(self, rate_hz: float, window_s: float = DEFAULT_WINDOW_S) -> None:
         self.rate_hz = float(rate_hz)
         self.window = slope_samples(window_s, rate_hz)
+        dt = 1.0 / self.rate_hz
+        self._kernels: dict[int, tuple[float, ...]] = {}
+        for k in range(2, self.window + 1):
+            i = np.arange(k, dtype=np.float64) - 0.5 * (k - 1)
+            self._kernels[k] = tuple(float(c) for c in i / np.sum(i * i) / dt)
         self._buf: deque[float] = deque(maxlen=self.window)
 
     def reset(self) -> None:
         self._buf.clear()
 
     def update(self, value: float) -> float:
-        self._buf.append(float(value))
-        if len(self._buf) < 2:
+        buf = self._buf
+        buf.append(float(value))
+        n = len(buf)
+        if n < 2:
             return 0.0
-        return float(_slope(np.fromiter(self._buf, dtype=np.float64), 1.0 / self.rate_hz))
+        return sum(c * v for c, v in zip(self._kernels[n], buf))
