@@ -74,12 +74,14 @@ def _wltc_gain_metrics(trace: Mapping[str, Any], gain: float) -> dict[str, float
     """The WLTC run's torque gain error, the error against the torque-implied mass where flagged reliable,
     and the spread of the error over the reliable samples."""
     from hdvmass.evaluation.torque_floor import torque_implied_abs_pct_error
+    from hdvmass.learning.metrics import abs_pct_error
 
     reliable = np.asarray(trace["reliable"], dtype=bool)
     m_rls = np.asarray(trace["m_rls"], dtype=np.float64)
-    e = torque_implied_abs_pct_error(np.full(m_rls.shape, float(trace["mass_kg"])), m_rls, np.full(m_rls.shape, gain))
+    m_true = np.full(m_rls.shape, float(trace["mass_kg"]))
+    e = torque_implied_abs_pct_error(m_true, m_rls, np.full(m_rls.shape, gain))
     # the max over the reliable samples is one sample; the spread over them says how typical it is
-    err = np.abs(m_rls - float(trace["mass_kg"])) / float(trace["mass_kg"]) * 100.0
+    err = abs_pct_error(m_true, m_rls)
     some = bool(reliable.any())
     return {
         "torque_gain_error_pct": gain * 100.0,
@@ -94,7 +96,7 @@ def evaluate_supervisors(params: Mapping[str, Any], labelled_dir: Path, raw_dir:
     from hdvmass.evaluation.figures import supervisor_figures
     from hdvmass.io.train_supervisor import scores, supervised_wltc, wltc_run
     from hdvmass.learning.checkpoint import load_checkpoint
-    from hdvmass.learning.supervisor_data import supervisor_arrays
+    from hdvmass.learning.supervisor_data import label_windows, supervisor_arrays
     from hdvmass.learning.train import predict
 
     sp = params["supervisor"]
@@ -140,8 +142,8 @@ def evaluate_supervisors(params: Mapping[str, Any], labelled_dir: Path, raw_dir:
         against_thesis_label = {}
         if label != "label":
             # the same flags judged by the thesis's label (RLS within 3 % of the truth, gain error and all)
-            y_thesis = supervisor_arrays(table, inputs, float(meta["sample_rate_hz"]), rate).y[test]
-            u_thesis = supervisor_arrays(unseen_table, inputs, float(unseen_meta["sample_rate_hz"]), rate).y
+            y_thesis = label_windows(table, float(meta["sample_rate_hz"]), rate, "label", arr.y.shape[1])[test]
+            u_thesis = label_windows(unseen_table, float(unseen_meta["sample_rate_hz"]), rate, "label", ux.y.shape[1])
             against_thesis_label = {"test_thesis_label": scores(p_test, y_thesis, thr),
                                     "unseen_masses_thesis_label": scores(p_unseen, u_thesis, thr)}
         out[variant] = {
@@ -215,6 +217,7 @@ def evaluate_estimators(models_dir: Path, prepared_dir: Path, figures_dir: Path,
         raise DataError(f"{models_dir}: no estimator_<name>.pt checkpoints (run the train_estimator stage)")
     out: dict[str, Any] = {}
     error_vs_load: dict[str, pd.DataFrame] = {}
+    sensitivity: dict[tuple[bytes, bytes], np.ndarray] = {}  # the truck networks share their test windows
     for path in paths:
         ckpt = _load_estimator(path)
         name = path.stem[len("estimator_"):]
@@ -231,8 +234,11 @@ def evaluate_estimators(models_dir: Path, prepared_dir: Path, figures_dir: Path,
             gain = run_gains(extra["scenario_id"], test_meta["scenarios"], str(test_path))
             # t_s is the start of each prepared window (thesis 5.2: 10 s, what the truck networks read); a
             # network on shorter sequences gets the sensitivity of the window its pieces came from
-            k = _window_sensitivity(raw_dir / "truck_test.parquet", extra["scenario_id"], extra["t_s"],
-                                    float(test_meta["sequence_s"]), m)
+            key = (extra["scenario_id"].tobytes(), extra["t_s"].tobytes())
+            if key not in sensitivity:
+                sensitivity[key] = _window_sensitivity(raw_dir / "truck_test.parquet", extra["scenario_id"],
+                                                       extra["t_s"], float(test_meta["sequence_s"]), m)
+            k = sensitivity[key]
             lo, hi = float(ckpt.label_normaliser.x_min[0]), float(ckpt.label_normaliser.x_max[0])
             errs = truck_test_errors(m, m_hat, seg, (lo, hi))
             sel = in_range(m, lo, hi)

@@ -57,9 +57,9 @@ def label_dataset(params: dict[str, Any], rp: dict[str, Any], prepared: Path, ou
     # (the simulator stores both). Its label says whether the excitation sufficed, whatever the sensor's
     # error, which no input reveals and which sets most of the thesis label (README, "Supervisor").
     sc = scenario_table(meta).set_index("scenario_id").loc[ids]
-    gain = sc["torque_gain_error"].to_numpy(dtype=np.float64)[:, None]
-    offset = sc["torque_offset_nm"].to_numpy(dtype=np.float64)[:, None]
-    exact = {**w, "engine_torque_nm": (w["engine_torque_nm"] - offset) / (1.0 + gain)}
+    run_gain = sc["torque_gain_error"].to_numpy(dtype=np.float64)[:, None]
+    run_offset_nm = sc["torque_offset_nm"].to_numpy(dtype=np.float64)[:, None]
+    exact = {**w, "engine_torque_nm": (w["engine_torque_nm"] - run_offset_nm) / (1.0 + run_gain)}
     m_hat_exact, _ = estimate_mass_and_regressors(exact, usable, vehicle, rate, rp)
     label_gain_free = reliability_labels(m_hat_exact, mass, float(rp["reliable_threshold_pct"]))
     extra = excitation_features(phi, m_hat, rate, float(rp["window_s"]))

@@ -25,18 +25,24 @@ class SupervisorArrays:
 def supervisor_arrays(table: pd.DataFrame, inputs: Sequence[str], rate_in_hz: float,
                       rate_out_hz: float, label: str = "label") -> SupervisorArrays:
     """Windows of the labelled table with inputs anti-alias resampled and labels (column ``label``) held."""
-    if label not in table.columns:
-        raise DataError(f"labelled table: no label column {label!r}; it has {sorted(table.columns)}")
     x, first = windows_to_array(table, list(inputs))
-    y, _ = windows_to_array(table, [label])
     u, _ = windows_to_array(table.assign(usable=table["usable"].astype(np.float32)), ["usable"])
     # resample along time (axis 1): the helpers work on the last axis
     xr = resample_continuous(np.moveaxis(x, 1, -1), rate_in_hz, rate_out_hz)
-    yr = resample_discrete(y[..., 0], rate_in_hz, rate_out_hz)
+    yr = label_windows(table, rate_in_hz, rate_out_hz, label)
     ur = resample_discrete(u[..., 0], rate_in_hz, rate_out_hz)
     n = min(xr.shape[-1], yr.shape[-1])
     return SupervisorArrays(np.moveaxis(xr, -1, 1)[:, :n].astype(np.float32), yr[:, :n].astype(np.float32),
                             ur[:, :n] > 0.5, first)
+
+
+def label_windows(table: pd.DataFrame, rate_in_hz: float, rate_out_hz: float, label: str = "label",
+                  n_steps: int | None = None) -> np.ndarray:
+    """The label column ``label`` per window, held at ``rate_out_hz``: (n_windows, n_steps)."""
+    if label not in table.columns:
+        raise DataError(f"labelled table: no label column {label!r}; it has {sorted(table.columns)}")
+    y, _ = windows_to_array(table, [label])
+    return resample_discrete(y[..., 0], rate_in_hz, rate_out_hz)[:, :n_steps]
 
 
 def normaliser_from_stats(stats: dict[str, list[float]], inputs: Sequence[str]) -> MinMaxNormaliser:
