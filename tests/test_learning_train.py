@@ -180,6 +180,28 @@ def test_optimisers_and_clipping_run(optimiser, clip_mode):
     assert all(math.isfinite(v) for v in res.history.column("train_loss"))
 
 
+def test_per_parameter_clipping_rescales_each_tensor_on_its_own():
+    from hdvmass.learning.train import _clip_gradients
+
+    torch.manual_seed(0)
+    params = [torch.nn.Parameter(torch.zeros(shape)) for shape in ((4, 3), (7,), (2, 2, 2))]
+    grads = [torch.randn(p.shape) * scale for p, scale in zip(params, (10.0, 0.01, 3.0))]
+    for p, g in zip(params, grads):
+        p.grad = g.clone()
+    _clip_gradients(params, TrainConfig(grad_clip_norm=1.0, grad_clip_mode="per_parameter"))
+    for p, g in zip(params, grads):
+        if float(g.norm()) > 1.0:  # too long: rescaled to the threshold, direction kept
+            assert float(p.grad.norm()) == pytest.approx(1.0, rel=1e-5)
+            assert torch.allclose(p.grad / p.grad.norm(), g / g.norm(), atol=1e-6)
+        else:  # short enough: untouched, bit for bit
+            assert torch.equal(p.grad, g)
+        # the same numbers as torch's clip_grad_norm_ on this tensor alone
+        ref = torch.nn.Parameter(torch.zeros(p.shape))
+        ref.grad = g.clone()
+        torch.nn.utils.clip_grad_norm_([ref], 1.0)
+        assert torch.equal(p.grad, ref.grad)
+
+
 def test_fit_sets_thread_count():
     x_tr, m_tr = mean_task(8, 1)
     y = m_tr / 2e4

@@ -293,10 +293,17 @@ def _clip_gradients(params: list[nn.Parameter], config: TrainConfig) -> None:
         torch.nn.utils.clip_grad_norm_(params, config.grad_clip_norm)
         return
     # MATLAB "l2norm": each learnable tensor whose gradient norm exceeds the
-    # threshold is rescaled to the threshold on its own.
-    for p in params:
-        if p.grad is not None:
-            torch.nn.utils.clip_grad_norm_([p], config.grad_clip_norm)
+    # threshold is rescaled to the threshold on its own. One fused call over
+    # all tensors instead of clip_grad_norm_ per tensor (its Python overhead
+    # was 5-9 % of an epoch); the arithmetic is clip_grad_norm_'s on a single
+    # tensor: the norm of one norm, coefficient max / (norm + 1e-6) capped at 1.
+    grads = [p.grad for p in params if p.grad is not None]
+    if not grads:
+        return
+    norms = torch.stack(torch._foreach_norm(grads, 2.0))
+    norms = torch.linalg.vector_norm(norms[:, None], 2.0, dim=1)
+    coefs = torch.clamp(config.grad_clip_norm / (norms + 1e-6), max=1.0)
+    torch._foreach_mul_(grads, list(coefs.unbind()))
 
 
 def _loss_fn(kind: str) -> nn.Module:
