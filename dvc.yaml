@@ -126,9 +126,9 @@ stages:
       - src/hdvmass/errors.py
       - src/hdvmass/physics
       - src/hdvmass/scenarios
-      - src/hdvmass/dataprep/__init__.py
-      - src/hdvmass/dataprep/derived.py
-      - src/hdvmass/dataprep/tables.py
+      - src/hdvmass/dataprep
+      - src/hdvmass/estimation
+      - src/hdvmass/sensor
       - src/hdvmass/io/__init__.py
       - src/hdvmass/io/atomic.py
       - src/hdvmass/io/parquet.py
@@ -188,6 +188,7 @@ stages:
       - src/hdvmass/io/train_estimator.py
       - src/hdvmass/io/train_supervisor.py
       - src/hdvmass/learning
+      - src/hdvmass/sensor
     params:
       - supervisor
       - rls

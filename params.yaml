@@ -546,6 +546,11 @@ train_estimator:
   networks: null
   experiment: estimator
   progress: false
+  calibration:
+    n_logs: 1200
+    duration_s: 20
+    coverage: 0.95
+    k_std: 2
   truck:
     cell: lstm
     hidden_units: 16

@@ -19,9 +19,14 @@ Log sets:
 * ``wltc``: WLTC class 2 cut at the top speed (thesis 5.2), whole cycle, new masses;
 * ``ramps``: top-gear pedal steps and ramps, 20 s (the thesis 5.2 manoeuvre)
   with initial speeds, pedals, ramp times and masses off the training grid,
-  inside the estimator's training mass range.
+  inside the estimator's training mass range (a grid: 3 speeds x pedal
+  steps from 0 and from 100 % x 3 end pedals x 2 ramp times x 4 masses);
+* ``random_ramps``: the same manoeuvre with every value drawn over the
+  training catalogue's ranges (``params.yaml`` ``datasets.estimator``) and
+  the mass over the network's range - the distribution the window std is
+  calibrated on (``train_estimator.calibration``), with other seeds.
 
-RLS methods run on random_pedal and wltc, the LSTM on ramps and wltc.
+RLS methods run on random_pedal and wltc, the LSTM on ramps, random_ramps and wltc.
 
     python benchmarks/bench_estimate_accuracy.py --models models
     python benchmarks/bench_estimate_accuracy.py --supervisor models/supervisor/supervisor.pt \
@@ -52,7 +57,7 @@ sys.path.insert(0, str(ROOT / "src"))
 from hdvmass.cli import main as cli_main  # noqa: E402
 from hdvmass.physics.effects import Effects  # noqa: E402
 from hdvmass.physics.vehicle import VehicleParams  # noqa: E402
-from hdvmass.sensor.simlogs import ramp_logs, random_pedal_logs, wltc_logs  # noqa: E402
+from hdvmass.sensor.simlogs import ramp_logs, random_pedal_logs, random_ramp_logs, wltc_logs  # noqa: E402
 
 TARGET_PCT = {"rls": 3.0, "supervised-rls": 3.0, "lstm": 5.0}
 
@@ -134,6 +139,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--n-pedal", type=int, default=40, help="random-pedal runs")
     ap.add_argument("--n-wltc", type=int, default=10, help="WLTC runs")
     ap.add_argument("--n-exact", type=int, default=20, help="random-pedal runs with an exact ECU torque")
+    ap.add_argument("--n-random-ramps", type=int, default=400, help="20 s ramps with drawn values (LSTM)")
     ap.add_argument("--note", default="", help="where the models came from (stored in the report)")
     ap.add_argument("--duration-s", type=float, default=900.0)
     ap.add_argument("--seed", type=int, default=20251215)
@@ -188,8 +194,19 @@ def main(argv: list[str] | None = None) -> int:
             ramps = ramp_logs(veh, masses, (65.0, 75.0, 85.0), (0.0, 100.0), (35.0, 65.0, 85.0), (1.5, 3.0), 20.0,
                               seed=args.seed + 3)
             result["log_sets"]["ramps"] = {"n": len(ramps), "duration_s": 20.0, "masses_kg": masses}
+            cat = yaml.safe_load((ROOT / "params.yaml").read_text())["datasets"]["estimator"]
+            pedals = [*cat["initial_pedals_pct"], *cat["final_pedals_pct"]]
+            ranges = {"initial_speed_kph": (min(cat["initial_speeds_kph"]), max(cat["initial_speeds_kph"])),
+                      "pedal_pct": (min(pedals), max(pedals)),
+                      "ramp_time_s": (min(cat["ramp_times_s"]), max(cat["ramp_times_s"]))}
+            drawn = random_ramp_logs(veh, (lo, hi), args.n_random_ramps, args.seed + 11, duration_s=20.0,
+                                     **{k: tuple(map(float, v)) for k, v in ranges.items()})
+            result["log_sets"]["random_ramps"] = {"n": len(drawn), "duration_s": 20.0, "mass_range_kg": [lo, hi],
+                                                  **{k: list(v) for k, v in ranges.items()}}
             wltc_in = [lw for lw in wltc if lo <= lw[1]["mass_kg"] <= hi]
             res["lstm"] = {"ramps_reliable": run_method("lstm", ramps, tmp_path, estimator, only_reliable=True),
+                           "random_ramps_reliable": run_method("lstm", drawn, tmp_path, estimator,
+                                                               only_reliable=True),
                            "wltc_in_range": run_method("lstm", wltc_in, tmp_path, estimator)}
     result["wall_s"] = round(time.perf_counter() - t0, 1)
     args.out.parent.mkdir(parents=True, exist_ok=True)

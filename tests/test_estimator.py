@@ -271,6 +271,18 @@ def test_stage_writes_checkpoints_that_return_kg(stage_run, prepared):
             assert key in r, (name, key)
         assert r["epochs_run"] == 2 and 1 <= r["best_epoch"] <= 2
     assert report["networks"]["bus"]["n_steps"] == 20  # 20 s prepared windows cut to 10 s
+    # the truck networks carry a window std calibrated on simulated logs; the sensor reads it, the bus has none
+    from hdvmass.sensor.batch import LearnedSettings
+
+    for name in ("N1", "bus"):
+        settings = LearnedSettings.from_checkpoint(load_checkpoint(
+            out / "models" / f"estimator_{name}.pt", expected_kind="estimator",
+            expected_vehicle="truck" if name == "N1" else "city_bus"))
+        assert (settings.std_model is not None) == (name == "N1")
+    n1 = report["networks"]["N1"]
+    assert n1["std_model"]["n_fit"] + n1["std_model"]["n_conformal"] == n1["calibration_n_reliable_windows"]
+    # split conformal: at least the target share of the held-out half lies within k_std std
+    assert n1["calibration_coverage_conformal_half"] >= 0.95
     ckpt = load_checkpoint(out / "models" / "estimator_bus.pt", expected_kind="estimator", expected_vehicle="city_bus")
     data = load_estimator_data(prepared / "bus_test.parquet", ckpt.feature_names)
     m_hat = predict_mass_kg(ckpt, rewindow(data.x, 20)[0])

@@ -15,6 +15,7 @@ from hdvmass.learning.normalise import MinMaxNormaliser
 from hdvmass.physics.effects import Effects
 from hdvmass.sensor.batch import (LearnedSettings, SupervisorSettings, learned_trace, rls_core, rls_required,
                                   rls_trace, supervised_trace)
+from hdvmass.sensor.calibration import RelStdModel
 from hdvmass.sensor.config import RlsSensorConfig
 from hdvmass.sensor.log_check import check_log
 from hdvmass.sensor.recurrent_step import RecurrentStep
@@ -123,21 +124,35 @@ FEATURES = ("speed_mps", "accel_mps2", "engine_torque_nm", "engine_speed_rpm", "
 DERIVED_FEATURES = ("speed_mps", "accel_from_speed_mps2", "engine_torque_nm", "engine_speed_rpm", "pedal_pct")
 
 
-@pytest.mark.parametrize("features", [FEATURES, DERIVED_FEATURES], ids=["accelerometer", "speed_slope"])
+# a window std that grows as the excitation falls (hdvmass.sensor.calibration)
+STD_MODEL = RelStdModel(s0=0.01, kappa_mps2=0.002, scale=1.3, coverage=0.95, k_std=2.0, n_fit=100,
+                        n_conformal=100, accel_min_mps2=0.05)
+
+
+@pytest.mark.parametrize("features,std_model", [(FEATURES, None), (DERIVED_FEATURES, None),
+                                                (DERIVED_FEATURES, STD_MODEL)],
+                         ids=["accelerometer", "speed_slope", "speed_slope_std_model"])
 @pytest.mark.parametrize("window_start", ["onset", "rolling"])
-def test_learned_stream_equals_batch_windows(truck, log_9t, window_start, features):
+def test_learned_stream_equals_batch_windows(truck, log_9t, window_start, features, std_model):
     df = log_9t[0].iloc[::10].reset_index(drop=True)  # the network's own 10 Hz
     ckpt = _estimator_ckpt(features, n_steps=40, rate_hz=10.0)
     settings = LearnedSettings(n_steps=40, rate_hz=10.0, rel_std=0.03, window_start=window_start, hop_s=1.0,
-                               accel_min_mps2=-1.0, max_windows=3)
+                               accel_min_mps2=-1.0, max_windows=3, std_model=std_model)
     log = check_log(df, truck, source_columns(features) + ["gear"])
     batch = learned_trace(log, truck, ckpt, settings)
     stream = LearnedStream(truck, ckpt, settings)
     out = run_stream(stream, _rows(log))
     assert batch.info["n_windows"] >= 5
     np.testing.assert_allclose(out[:, 0], batch.mass_kg, rtol=1e-5)
+    np.testing.assert_allclose(out[:, 1], batch.mass_std_kg, rtol=1e-5)
     np.testing.assert_array_equal(out[:, 2].astype(bool), batch.reliable)
     assert batch.info["reliable_windows"] > 0
+    rel = batch.mass_std_kg / batch.mass_kg
+    if std_model is None:
+        np.testing.assert_allclose(rel, 0.03)
+    else:  # the mean of the reliable windows' stds: between the model's extremes, and not constant
+        assert np.all(rel <= std_model.rel_std(0.0) + 1e-12) and np.all(rel >= std_model.scale * 0.01 - 1e-12)
+        assert np.ptp(rel) > 0
 
 
 def test_a_derived_input_needs_only_its_source_column(truck, log_9t):

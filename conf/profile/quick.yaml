@@ -94,5 +94,6 @@ supervisor:
   train:
     max_epochs: 40
 train_estimator:         # a first look: a fraction of the thesis profile's epochs
+  calibration: {n_logs: 400}
   truck: {max_epochs: 40, patience_epochs: 15}
   bus: {max_epochs: 40, patience_epochs: 15}

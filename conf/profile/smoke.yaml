@@ -97,5 +97,6 @@ supervisor:
 rls:
   split: [0.6, 0.2, 0.2]  # 10 windows of 2 min: 6 / 2 / 2
 train_estimator:         # seconds: checks that the stage runs end to end, not a trained network
+  calibration: {n_logs: 200}
   truck: {max_epochs: 2, patience_epochs: null}
   bus: {max_epochs: 2, patience_epochs: null}

@@ -11,6 +11,11 @@ n_threads: 1            # torch threads per process: 2 x 1 thread beat 1 x 2 thr
 networks: null          # null: every network of the profile (N<i> per datasets.estimator.ranges_t, and bus)
 experiment: estimator   # MLflow experiment of the stage's runs
 progress: false         # tqdm bar per epoch (off: two processes would interleave bars)
+calibration:            # the truck networks' window std (hdvmass.sensor.calibrate), after training: mass +- k_std
+  n_logs: 1200          # std holds `coverage` of the reliable windows of simulated 20 s pedal ramps the network
+  duration_s: 20        # never saw, every value drawn over the training catalogue's ranges and the masses over
+  coverage: 0.95        # the network's; null: std = sqrt(pi / 2) x validation MAPE (the bus always)
+  k_std: 2
 truck:                  # N1-N4: table 5.1
   cell: lstm            # lstm | gru
   hidden_units: 16      # cells per layer

@@ -39,8 +39,10 @@ from hdvmass.errors import ConfigError, DataError
 from hdvmass.learning.estimator_config import EstimatorSpec, estimator_specs
 
 __all__ = [
+    "CalibrationJob",
     "EstimatorData",
     "Tracking",
+    "calibration_jobs",
     "checkpoint_path",
     "estimator_test_errors",
     "format_test_errors",
@@ -141,12 +143,16 @@ def train_network(
     run_name: str | None = None,
     extra_params: Mapping[str, Any] | None = None,
     log_every_epochs: int = 10,
+    calibration: CalibrationJob | None = None,
 ) -> dict[str, Any]:
     """Train one network and return its summary metrics.
 
     ``model_path``: where the checkpoint goes (None: a temporary file, only
     logged to MLflow). ``tracking`` None: no MLflow (quick experiments).
     ``extra_params``: logged beside the spec (e.g. a sweep row's thesis values).
+    ``calibration``: calibrate the window std on simulated logs after training
+    (:mod:`hdvmass.sensor.calibrate`); the model goes into the checkpoint's
+    metrics as ``std_model``, where the sensor finds it.
     """
     import torch
 
@@ -212,10 +218,28 @@ def train_network(
             torch_threads=int(torch.get_num_threads()),
         )
         # the slope window travels with the model: a sensor derives its inputs from a log the same way
-        extra = {"name": spec.name, "dataset": spec.dataset, "spec": spec.to_params(),
-                 "derived_window_s": data.derived_window_s,
-                 "metrics": {k: v for k, v in summary.items() if k != "wall_s"},
-                 "history": result.history.to_dict()}
+        def make_extra() -> dict[str, Any]:
+            return {"name": spec.name, "dataset": spec.dataset, "spec": spec.to_params(),
+                    "derived_window_s": data.derived_window_s,
+                    "metrics": {k: v for k, v in summary.items() if k != "wall_s"},
+                    "history": result.history.to_dict()}
+
+        if calibration is not None:
+            from hdvmass.learning.checkpoint import checkpoint_from_dict, checkpoint_to_dict
+            from hdvmass.sensor.calibrate import calibrate_estimator
+
+            t_cal = time.perf_counter()
+            in_memory = checkpoint_from_dict(
+                checkpoint_to_dict(result.model, vehicle=spec.vehicle, feature_names=spec.features,
+                                   input_normaliser=x_norm, label_normaliser=y_norm, extra=make_extra()),
+                expected_kind="estimator", expected_vehicle=spec.vehicle, source=spec.name)
+            std_model, cal = calibrate_estimator(in_memory, calibration.vehicle, calibration.effects,
+                                                 calibration.catalogue, calibration.design, calibration.seed,
+                                                 calibration.dt_s)
+            summary["std_model"] = std_model.to_dict()
+            summary.update({f"calibration_{k}": v for k, v in cal.items() if k != "mass_range_kg"})
+            summary["calibration_s"] = time.perf_counter() - t_cal
+        extra = make_extra()
 
         def save(target) -> None:
             save_checkpoint(target, result.model, vehicle=spec.vehicle, feature_names=spec.features,
@@ -254,9 +278,43 @@ def train_network(
         return run(handle)
 
 
-def _job(args: tuple[EstimatorSpec, str, str, Tracking]) -> tuple[str, dict[str, Any]]:
-    spec, prepared_dir, model_path, tracking = args
-    return spec.name, train_network(spec, prepared_dir, model_path, tracking)
+@dataclass(frozen=True)
+class CalibrationJob:
+    """What :func:`hdvmass.sensor.calibrate.calibrate_estimator` needs besides the network."""
+
+    vehicle: Any      # VehicleParams
+    effects: Any      # Effects of the profile: the logs carry the sensor errors the training data had
+    catalogue: Any    # the training catalogue (scenarios.catalogues.EstimatorSpec): its manoeuvre ranges
+    design: Any       # CalibrationDesign
+    seed: int
+    dt_s: float
+
+
+def calibration_jobs(params: Mapping[str, Any], specs: list[EstimatorSpec]) -> dict[str, CalibrationJob]:
+    """One job per onset-windowed (pedal-input, truck) network when ``train_estimator.calibration`` is set."""
+    raw = params["train_estimator"].get("calibration")
+    if raw is None:
+        return {}
+    from hdvmass.config import dataset_seed, generate_config
+    from hdvmass.sensor.calibrate import CalibrationDesign
+
+    if not isinstance(raw, Mapping):
+        raise ConfigError(f"train_estimator.calibration = {raw!r}: expected a mapping or null")
+    design = CalibrationDesign.from_params(raw)
+    gen = generate_config(dict(params))
+    catalogue = gen.datasets.get("estimator")
+    jobs = {}
+    for spec in specs:
+        if "pedal_pct" in spec.features and catalogue is not None:
+            seed = int(dataset_seed(gen.seed, f"calibration_{spec.name}").generate_state(1)[0])
+            jobs[spec.name] = CalibrationJob(gen.vehicles[spec.vehicle], gen.effects, catalogue, design, seed,
+                                             gen.dt_s)
+    return jobs
+
+
+def _job(args: tuple[EstimatorSpec, str, str, Tracking, CalibrationJob | None]) -> tuple[str, dict[str, Any]]:
+    spec, prepared_dir, model_path, tracking, calibration = args
+    return spec.name, train_network(spec, prepared_dir, model_path, tracking, calibration=calibration)
 
 
 def _n_jobs(te: Mapping[str, Any]) -> int:
@@ -276,6 +334,7 @@ def train_all(
     from hdvmass.io.tracking import ensure_database, sweep_parent
 
     specs = estimator_specs(params)  # every config error before any work
+    calibrations = calibration_jobs(params, specs)
     te = params["train_estimator"]
     n_jobs = min(_n_jobs(te), len(specs))
     experiment = str(te.get("experiment") or DEFAULT_EXPERIMENT)
@@ -294,7 +353,8 @@ def train_all(
                       params={"networks": [s.name for s in specs], "n_jobs": n_jobs, "profile": profile},
                       tags={"hdvmass.stage": "train_estimator"}, uri=uri) as parent:
         tracking = Tracking(experiment, parent.run_id, uri, {"hdvmass.stage": "train_estimator"})
-        jobs = [(s, str(prepared_dir), str(checkpoint_path(model_dir, s.name)), tracking) for s in specs]
+        jobs = [(s, str(prepared_dir), str(checkpoint_path(model_dir, s.name)), tracking, calibrations.get(s.name))
+                for s in specs]
         if n_jobs == 1:
             results = dict(_job(j) for j in jobs)
         else:

@@ -44,7 +44,8 @@ BUS_NETWORK = "bus"
 DATA_KEYS: tuple[str, ...] = ("sequence_s", "rate_hz", "input_scaling")
 # Shared keys: TrainConfig fields set once for all networks, and the stage's own.
 _SHARED_TRAIN_KEYS = ("seed", "n_threads", "progress")
-GLOBAL_KEYS: tuple[str, ...] = (*_SHARED_TRAIN_KEYS, "n_jobs", "networks", "experiment", "truck", "bus")
+GLOBAL_KEYS: tuple[str, ...] = (*_SHARED_TRAIN_KEYS, "n_jobs", "networks", "experiment", "truck", "bus",
+                                "calibration")
 
 _NET_KEYS = tuple(f.name for f in fields(NetConfig) if f.name != "n_inputs")
 _TRAIN_KEYS = tuple(f.name for f in fields(TrainConfig) if f.name not in _SHARED_TRAIN_KEYS)

@@ -41,10 +41,12 @@ from hdvmass.estimation.regressors import compute_regressors
 from hdvmass.estimation.supervised import supervised_estimate
 from hdvmass.learning.checkpoint import Checkpoint
 from hdvmass.physics.vehicle import VehicleParams
+from hdvmass.sensor.calibration import RelStdModel
 from hdvmass.sensor.config import RlsSensorConfig
 from hdvmass.sensor.log_check import CheckedLog
 
-__all__ = ["THESIS_RLS", "EstimateTrace", "LearnedSettings", "RlsCore", "SupervisorSettings", "learned_trace",
+__all__ = ["THESIS_RLS", "EstimateTrace", "LearnedSettings", "RlsCore", "SupervisorSettings", "LearnedWindows",
+           "learned_trace", "learned_windows",
            "rls_core", "rls_required", "rls_trace", "supervised_trace"]
 
 
@@ -314,8 +316,12 @@ class LearnedSettings:
     windows opening at a pedal manoeuvre) get ``onset`` with the criteria;
     the others (the bus: consecutive windows cut from whole cycles) get
     ``rolling`` with hop = one window, every window reliable.
-    rel_std: std / mass of one window's estimate (from the validation MAPE:
-        for Gaussian errors, std = sqrt(pi / 2) x mean |error|).
+    rel_std: std / mass of one window's estimate when the checkpoint has no
+        calibrated std model (from the validation MAPE: for Gaussian errors,
+        std = sqrt(pi / 2) x mean |error|).
+    std_model: the window std as a function of its acceleration, calibrated
+        on logs the network never saw (:mod:`hdvmass.sensor.calibration`,
+        written by ``train_estimator`` for the truck networks); None: rel_std.
     """
 
     n_steps: int
@@ -328,6 +334,7 @@ class LearnedSettings:
     max_windows: int = 10
     accel_min_mps2: float | None = 0.05
     require_criteria: bool = True
+    std_model: RelStdModel | None = None
 
     def __post_init__(self) -> None:
         if self.window_start not in WINDOW_STARTS:
@@ -356,7 +363,15 @@ class LearnedSettings:
             defaults: dict[str, Any] = {"window_start": "rolling", "hop_s": n_steps / rate, "accel_min_mps2": None,
                                         "require_criteria": False}
             overrides = {**defaults, **overrides}
+        if isinstance(metrics.get("std_model"), dict) and "std_model" not in overrides:
+            overrides = {**overrides, "std_model": RelStdModel.from_dict(metrics["std_model"])}
         return cls(n_steps, rate, rel, **overrides)
+
+    def window_rel_std(self, accel_mps2: np.ndarray | float) -> np.ndarray:
+        """std / mass of windows with these mean accelerations."""
+        if self.std_model is None:
+            return np.full(np.shape(accel_mps2), self.rel_std)
+        return self.std_model.rel_std(accel_mps2)
 
     def window_reliable(self, inside: np.ndarray, accel_mps2: np.ndarray) -> np.ndarray:
         """inside: no masked sample (and, when required, inside the criteria) throughout the window."""
@@ -394,17 +409,20 @@ def window_starts(pedal_pct: np.ndarray | None, n_samples: int, settings: Learne
     return out[out + n <= n_samples]
 
 
-def learned_trace(log: CheckedLog, vehicle: VehicleParams, estimator: Checkpoint, settings: LearnedSettings,
-                  config: RlsSensorConfig = RlsSensorConfig()) -> EstimateTrace:
-    """A seq-to-one LSTM/GRU estimator on windows of its training length (method ``lstm``).
+@dataclass(frozen=True)
+class LearnedWindows:
+    """The network's windows over one log, in the order the stream completes them."""
 
-    The network was trained on windows of n_steps from a zero state, so it is
-    run exactly so: each window from a zero state (carrying the state across
-    windows would feed it sequences longer than any it saw), starting where
-    training windows start (see :class:`LearnedSettings`). The estimate is the
-    mean of the reliable windows' outputs so far (the latest window's before
-    the first); a sample shows the windows that ended at or before it.
-    """
+    t_end_s: np.ndarray       # (n_windows,) time of each window's last network sample
+    mass_kg: np.ndarray       # (n_windows,) the network's output
+    reliable: np.ndarray      # (n_windows,) bool, see LearnedSettings.window_reliable
+    accel_mps2: np.ndarray    # (n_windows,) speed rise over the window / its length
+    info: dict[str, Any]
+
+
+def learned_windows(log: CheckedLog, vehicle: VehicleParams, estimator: Checkpoint, settings: LearnedSettings,
+                    config: RlsSensorConfig = RlsSensorConfig()) -> LearnedWindows:
+    """Every window the seq-to-one network runs on over ``log`` (see :func:`learned_trace`)."""
     from hdvmass.learning.estimator_data import predict_mass_kg
 
     if estimator.kind != "estimator" or estimator.label_normaliser is None:
@@ -442,7 +460,6 @@ def learned_trace(log: CheckedLog, vehicle: VehicleParams, estimator: Checkpoint
         pedal = xr[:, features.index("pedal_pct")].astype(float)
     elif "pedal_pct" in log.signals:
         pedal = resample_continuous(log.signals["pedal_pct"], log.rate_hz, rate_m)[:n_m]
-    start_mass = float(np.mean([estimator.label_normaliser.x_min[0], estimator.label_normaliser.x_max[0]]))
     t_m = log.t_s[0] + np.arange(n_m) / rate_m
     starts = window_starts(pedal, n_m, settings)
     ends = starts + n_steps - 1
@@ -458,24 +475,48 @@ def learned_trace(log: CheckedLog, vehicle: VehicleParams, estimator: Checkpoint
     rel_win = settings.window_reliable(inside, accel)
     # windows that end on the same sample are taken in start order, as the stream takes them
     order = np.lexsort((starts, ends))
-    ends, m_win, rel_win = ends[order], m_win[order], rel_win[order]
+    info = {"network_rate_hz": rate_m, "window_s": n_steps / rate_m, "window_start": settings.window_start,
+            "n_windows": int(ends.size), "reliable_windows": int(rel_win.sum()), "rel_std": settings.rel_std,
+            "std_model": settings.std_model is not None, "rate_hz": log.rate_hz,
+            "masked_samples": int(log.masked.sum())}
+    return LearnedWindows(t_m[ends[order]], m_win[order], rel_win[order], accel[order], info)
+
+
+def learned_trace(log: CheckedLog, vehicle: VehicleParams, estimator: Checkpoint, settings: LearnedSettings,
+                  config: RlsSensorConfig = RlsSensorConfig()) -> EstimateTrace:
+    """A seq-to-one LSTM/GRU estimator on windows of its training length (method ``lstm``).
+
+    The network was trained on windows of n_steps from a zero state, so it is
+    run exactly so: each window from a zero state (carrying the state across
+    windows would feed it sequences longer than any it saw), starting where
+    training windows start (see :class:`LearnedSettings`). The estimate is the
+    mean of the reliable windows' outputs so far (the latest window's before
+    the first); its std the mean of their stds (LearnedSettings.window_rel_std;
+    their errors share the run's sensor draws, so they do not average out); a
+    sample shows the windows that ended at or before it.
+    """
+    w = learned_windows(log, vehicle, estimator, settings, config)
+    m_win, rel_win = w.mass_kg, w.reliable
+    rs_win = settings.window_rel_std(w.accel_mps2)
     csum = np.cumsum(np.where(rel_win, m_win, 0.0))
+    rsum = np.cumsum(np.where(rel_win, rs_win, 0.0))
     ccount = np.cumsum(rel_win)
     est_win = np.where(ccount > 0, csum / np.maximum(ccount, 1), m_win)
+    rs_est = np.where(ccount > 0, rsum / np.maximum(ccount, 1), rs_win)
     seen_win = ccount > 0
     # each log sample shows the latest window that had ended by then
-    k = np.searchsorted(t_m[ends], log.t_s + 1e-9, side="right") - 1 if ends.size else np.full(log.n_samples, -1)
+    n_win = w.t_end_s.size
+    k = np.searchsorted(w.t_end_s, log.t_s + 1e-9, side="right") - 1 if n_win else np.full(log.n_samples, -1)
     before = k < 0
     kk = np.maximum(k, 0)
-    if ends.size:
+    start_mass = float(np.mean([estimator.label_normaliser.x_min[0], estimator.label_normaliser.x_max[0]]))
+    if n_win:
         mass = np.where(before, start_mass, est_win[kk])
         reliable = ~before & seen_win[kk]
+        rel_std = np.where(before, settings.window_rel_std(0.0), rs_est[kk])
     else:
         mass = np.full(log.n_samples, start_mass)
         reliable = np.zeros(log.n_samples, dtype=bool)
-    std = mass * settings.rel_std
-    return EstimateTrace(
-        "lstm", log.t_s, mass, std, reliable,
-        info={"network_rate_hz": rate_m, "window_s": n_steps / rate_m, "window_start": settings.window_start,
-              "n_windows": int(ends.size), "reliable_windows": int(rel_win.sum()), "rel_std": settings.rel_std,
-              "rate_hz": log.rate_hz, "masked_samples": int(log.masked.sum())})
+        rel_std = np.full(log.n_samples, settings.window_rel_std(0.0))
+    std = mass * rel_std
+    return EstimateTrace("lstm", log.t_s, mass, std, reliable, info=w.info)

@@ -19,7 +19,7 @@ from hdvmass.physics.vehicle import VehicleParams
 from hdvmass.scenarios import generate as gen
 from hdvmass.scenarios.catalogues import CycleTestSpec, SupervisorSpec, build_catalogue
 
-__all__ = ["ramp_logs", "random_pedal_logs", "wltc_logs"]
+__all__ = ["ramp_logs", "random_pedal_logs", "random_ramp_logs", "wltc_logs"]
 
 
 def _run(cat, effects: Effects, seed: int, dt_s: float) -> list[tuple[pd.DataFrame, dict]]:
@@ -73,4 +73,51 @@ def ramp_logs(vehicle: VehicleParams, masses_kg: Sequence[float], initial_speeds
                          chunk_scenarios=1000)
     name = f"sensor_check_R{spec.ranges_t[0]:g}"
     cat = build_catalogue(name, spec, vehicle, np.random.default_rng(seed), dt_s)
+    return _run(cat, effects or Effects(), seed + 1, dt_s)
+
+
+def random_ramp_logs(vehicle: VehicleParams, mass_range_kg: tuple[float, float], n_logs: int, seed: int,
+                     initial_speed_kph: tuple[float, float], pedal_pct: tuple[float, float],
+                     ramp_time_s: tuple[float, float], duration_s: float, sample_rate_hz: float = 100.0,
+                     effects: Effects | None = None, dt_s: float = 0.01) -> list[tuple[pd.DataFrame, dict]]:
+    """Top-gear pedal ramps (the thesis 5.2 manoeuvre) with every value drawn, not on a grid.
+
+    Masses, initial speeds, start and end pedals uniform over their ranges,
+    ramp times log-uniform (the training grid spaces them so): the training
+    catalogue's manoeuvres between its grid points, one run each.
+    """
+    import dataclasses
+
+    from hdvmass.scenarios.catalogues import KPH, EstimatorSpec
+
+    ranges = {"mass_range_kg": mass_range_kg, "initial_speed_kph": initial_speed_kph, "pedal_pct": pedal_pct,
+              "ramp_time_s": ramp_time_s}
+    bad = {k: v for k, v in ranges.items() if len(v) != 2 or not 0 <= v[0] <= v[1]}
+    if bad or n_logs < 1 or (ramp_time_s[0] <= 0) or duration_s <= 0:
+        raise ValueError(f"random_ramp_logs: {bad or ranges}, n_logs = {n_logs}, duration_s = {duration_s}: "
+                         "expected (low, high) ranges with 0 <= low <= high (ramp times > 0), n_logs >= 1")
+    rng = np.random.default_rng(seed)
+    lo, hi = (float(m) for m in mass_range_kg)
+    spec = EstimatorSpec(vehicle=vehicle.name, sample_rate_hz=sample_rate_hz, mass_min_kg=lo,
+                         ranges_t=(max((hi - lo) / 1000.0, 1e-3),), n_masses=1,
+                         initial_speeds_kph=(float(np.mean(initial_speed_kph)),),
+                         initial_pedals_pct=(float(pedal_pct[0]),), final_pedals_pct=(float(pedal_pct[1]),),
+                         ramp_times_s=(float(ramp_time_s[0]),), duration_s=duration_s, n_validation=0,
+                         gear=vehicle.driveline.n_gears, chunk_scenarios=1000)
+    # the catalogue checks gear and masses; its one grid row is replaced by the draws
+    cat = build_catalogue(f"sensor_calibration_R{spec.ranges_t[0]:g}", spec, vehicle, rng, dt_s)
+    log_t = np.log(np.asarray(ramp_time_s, dtype=float))
+    sc = pd.DataFrame({
+        "mass_kg": rng.uniform(lo, hi, n_logs),
+        "initial_speed_mps": rng.uniform(*initial_speed_kph, n_logs) * KPH,
+        "initial_gear": np.full(n_logs, spec.gear),
+        "pedal_start_pct": rng.uniform(*pedal_pct, n_logs),
+        "pedal_end_pct": rng.uniform(*pedal_pct, n_logs),
+        "ramp_time_s": np.exp(rng.uniform(log_t[0], log_t[1], n_logs)),
+        "wind_mps": np.zeros(n_logs), "grade_rad": np.zeros(n_logs), "split": "all",
+        "range_t": spec.ranges_t[0],
+    })
+    for i, m in enumerate(sc["mass_kg"]):
+        vehicle.check_mass(float(m), f"random_ramp_logs: log {i} mass_kg")
+    cat = dataclasses.replace(cat, scenarios=sc, duration_s=np.full(n_logs, float(duration_s)))
     return _run(cat, effects or Effects(), seed + 1, dt_s)

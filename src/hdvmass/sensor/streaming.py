@@ -297,6 +297,9 @@ class LearnedStream:
         self._sum = 0.0
         self._count = 0
         self._mass = self.start_mass_kg
+        # std / mass: the mean over the reliable windows, as the batch call (LearnedSettings.window_rel_std)
+        self._rel_sum = 0.0
+        self._rel_std = float(self.settings.window_rel_std(0.0))
         self._any = False
         self.last_window_kg = float("nan")
 
@@ -367,14 +370,17 @@ class LearnedStream:
                 m = float(out[row]) * self._y_span + self._y_min
                 self.last_window_kg = m
                 accel = (speed - self._v0[row]) / ((n - 1) / self.settings.rate_hz)
+                rs = float(self.settings.window_rel_std(accel))
                 if self.settings.window_reliable(np.array(self._inside[row]), np.array(accel)):
                     self._sum += m
+                    self._rel_sum += rs
                     self._count += 1
                 self._mass = self._sum / self._count if self._count else m
+                self._rel_std = self._rel_sum / self._count if self._count else rs
                 if not self.rolling:
                     self._start[row] = -1
         self._k += 1
-        return Estimate(self._mass, self._mass * self.settings.rel_std, self._count > 0)
+        return Estimate(self._mass, self._mass * self._rel_std, self._count > 0)
 
 
 def run_stream(estimator: StreamingEstimator, rows: Sequence[Mapping[str, float]]) -> np.ndarray:
