@@ -350,6 +350,20 @@ def test_table_sweeps_compose_and_every_row_is_a_valid_network(table, n_rows, ce
         assert parameter_count_thesis(g20.net) == 4201
 
 
+def test_cell_seed_sweep_pairs_cells_of_about_equal_size_over_seeds():
+    cfg = _compose_app(["+sweep=cell_seeds"])
+    assert cfg.hydra.sweeper.params["train_estimator.seed"] == "101,102,103"
+    with open_dict(cfg):
+        del cfg["hydra"]
+    p = OmegaConf.to_container(cfg, resolve=True)
+    bus, feats = p["train_estimator"]["bus"], p["preprocess"]["bus"]["features"]
+    lstm, gru = (spec_from_block("bus", "city_bus", "bus_train", feats, apply_row(bus, r), p["train_estimator"], "r")
+                 for r in p["sweep"]["rows"])
+    assert (lstm.net.cell, gru.net.cell) == ("lstm", "gru")
+    n_lstm, n_gru = parameter_count_thesis(lstm.net), parameter_count_thesis(gru.net)
+    assert (n_lstm, n_gru) == (3286, 3457) and abs(n_gru - n_lstm) / n_lstm < 0.06  # "equal parameters"
+
+
 def test_drop_periods_keep_the_thesis_fraction_of_training():
     # 0.95 every 500 of 20000 iterations -> every 5 of 200 epochs: 40 drops either way
     assert scaled_drop_period(500, 200) == 5

@@ -2,6 +2,7 @@
 
     python -m hdvmass.sweep -m +sweep=table_5_3                 # thesis table 5.3, joblib, 2 jobs
     python -m hdvmass.sweep -m +sweep=table_5_4                 # thesis table 5.4 (GRU)
+    python -m hdvmass.sweep -m +sweep=cell_seeds                # LSTM 15 / GRU 18 over three seeds
     python -m hdvmass.sweep -m sweep.name=cells train_estimator.bus.hidden_units=8,12,16
     python -m hdvmass.sweep -m +sweep=table_5_3 hydra/launcher=slurm hydra.launcher.partition=NAME
     hdvmass sweep-table --parent table_5_3                      # the table from the MLflow runs
