@@ -75,8 +75,12 @@ def _nets():
     est = EstimatorNet(ESTIMATOR_NET).eval()
     xn = MinMaxNormaliser(np.array([15, -1, -200, 600, 0.0]), np.array([27, 1, 1000, 2000, 100.0]), EST_FEATURES)
     yn = MinMaxNormaliser(np.array([6800.0]), np.array([10800.0]), ("mass_kg",))
+    # a std model as train_estimator writes it (values of the same size as N4's): the sensor evaluates it
+    # at the end of every window
+    std_model = {"s0": 0.009, "kappa_mps2": 0.001, "scale": 1.06, "coverage": 0.95, "k_std": 2.0, "n_fit": 190,
+                 "n_conformal": 190, "accel_min_mps2": 0.05}
     est_ck = Checkpoint(est, "estimator", "truck", EST_FEATURES, xn, yn,
-                        {"metrics": {"n_steps": 100, "rate_hz": 10.0, "val_mape_pct": 2.0}})
+                        {"metrics": {"n_steps": 100, "rate_hz": 10.0, "val_mape_pct": 2.0, "std_model": std_model}})
     sup = SupervisorNet(SUPERVISOR_NET).eval()
     sn = MinMaxNormaliser(np.array([15, 600, -200, -1, 5000.0]), np.array([27, 2000, 1000, 1, 15000.0]), SUP_FEATURES)
     sup_ck = Checkpoint(sup, "supervisor", "truck", SUP_FEATURES, sn, None, {"rate_hz": 10.0, "threshold": 0.5})
