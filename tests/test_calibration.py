@@ -53,6 +53,16 @@ def test_conformal_quantile_is_the_finite_sample_rank():
     assert conformal_quantile(s[:10], 0.95) == math.inf  # 10 scores cannot place a 95 % bound
 
 
+@pytest.mark.parametrize("n", [238, 239, 240, 399])
+def test_the_conformal_half_holds_the_coverage_after_rounding(n):
+    # the window whose score sets the scale must itself lie inside k std (no 1-ulp loss)
+    for seed in range(20):
+        e, a = heteroscedastic(n, 100 + seed)
+        m = fit_rel_std_model(e, a)
+        inside = np.abs(e[1::2]) <= m.k_std * m.rel_std(a[1::2])
+        assert inside.mean() >= 0.95, (n, seed)
+
+
 def test_model_round_trips_and_clips_below_the_reliable_acceleration():
     m = fit_rel_std_model(*heteroscedastic(400, 5))
     assert RelStdModel.from_dict(m.to_dict()) == m
@@ -85,5 +95,5 @@ def test_random_ramps_draw_inside_their_ranges_and_repeat_with_the_seed(truck):
     again = random_ramp_logs(truck, (7000.0, 9000.0), 6, seed=4, **kw)
     for (d1, _), (d2, _) in zip(logs, again):
         assert d1.equals(d2)
-    with pytest.raises(ValueError, match="ramp"):
+    with pytest.raises(ValueError, match=r"ramp times > 0"):
         random_ramp_logs(truck, (7000.0, 9000.0), 6, seed=4, **{**kw, "ramp_time_s": (0.0, 1.0)})

@@ -281,14 +281,29 @@ def test_stage_writes_checkpoints_that_return_kg(stage_run, prepared):
         assert (settings.std_model is not None) == (name == "N1")
     n1 = report["networks"]["N1"]
     assert n1["std_model"]["n_fit"] + n1["std_model"]["n_conformal"] == n1["calibration_n_reliable_windows"]
-    # split conformal: at least the target share of the held-out half lies within k_std std
-    assert n1["calibration_coverage_conformal_half"] >= 0.95
+    assert "std_model" not in report["networks"]["bus"]
     ckpt = load_checkpoint(out / "models" / "estimator_bus.pt", expected_kind="estimator", expected_vehicle="city_bus")
     data = load_estimator_data(prepared / "bus_test.parquet", ckpt.feature_names)
     m_hat = predict_mass_kg(ckpt, rewindow(data.x, 20)[0])
     assert m_hat.shape == (12,)
     # the label scaler maps the network's output back to kg around the training range 14-18 t
     assert np.all((m_hat > 8000.0) & (m_hat < 24000.0))
+
+
+def test_calibration_settings_are_checked_before_training():
+    from hdvmass.io.train_estimator import calibration_jobs
+
+    p = tiny_params()
+    specs = estimator_specs(p)
+    assert sorted(calibration_jobs(p, specs)) == ["N1", "N2", "N3", "N4"]  # the bus is not calibrated
+    p["train_estimator"]["calibration"]["duration_s"] = 2.0
+    with pytest.raises(ConfigError, match=r"calibration.duration_s = 2 s: network N1 needs logs of at least"):
+        calibration_jobs(p, specs)
+    p["train_estimator"]["calibration"] = {"n_logs": 10, "logs": 3}
+    with pytest.raises(ConfigError, match=r"unknown key\(s\) \['logs'\]"):
+        calibration_jobs(p, specs)
+    p["train_estimator"]["calibration"] = None
+    assert calibration_jobs(p, specs) == {}
 
 
 def test_stage_runs_are_children_of_one_parent(stage_run):

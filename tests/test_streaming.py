@@ -7,7 +7,7 @@ import pytest
 import torch
 
 from hdvmass.dataprep.derived import source_columns
-from hdvmass.errors import DataError
+from hdvmass.errors import ConfigError, DataError
 from hdvmass.estimation.regressors import RegressorConfig
 from hdvmass.learning.checkpoint import Checkpoint
 from hdvmass.learning.models import EstimatorNet, NetConfig, SupervisorNet
@@ -127,6 +127,17 @@ DERIVED_FEATURES = ("speed_mps", "accel_from_speed_mps2", "engine_torque_nm", "e
 # a window std that grows as the excitation falls (hdvmass.sensor.calibration)
 STD_MODEL = RelStdModel(s0=0.01, kappa_mps2=0.002, scale=1.3, coverage=0.95, k_std=2.0, n_fit=100,
                         n_conformal=100, accel_min_mps2=0.05)
+
+
+def test_a_checkpoint_std_model_is_read_and_guards_its_acceleration_range():
+    ckpt = _estimator_ckpt(DERIVED_FEATURES, n_steps=40, rate_hz=10.0)
+    ckpt.extra["metrics"]["std_model"] = STD_MODEL.to_dict()
+    assert LearnedSettings.from_checkpoint(ckpt).std_model == STD_MODEL
+    # windows weaker than the calibration saw would get a std that is too small: refused
+    for weaker in (0.01, None):
+        with pytest.raises(ConfigError, match=r"accel_min_mps2 = .*calibrated on windows with a >= 0.05"):
+            LearnedSettings.from_checkpoint(ckpt, accel_min_mps2=weaker)
+    assert LearnedSettings.from_checkpoint(ckpt, accel_min_mps2=0.1).std_model == STD_MODEL
 
 
 @pytest.mark.parametrize("features,std_model", [(FEATURES, None), (DERIVED_FEATURES, None),

@@ -233,9 +233,12 @@ def train_network(
                 checkpoint_to_dict(result.model, vehicle=spec.vehicle, feature_names=spec.features,
                                    input_normaliser=x_norm, label_normaliser=y_norm, extra=make_extra()),
                 expected_kind="estimator", expected_vehicle=spec.vehicle, source=spec.name)
-            std_model, cal = calibrate_estimator(in_memory, calibration.vehicle, calibration.effects,
-                                                 calibration.catalogue, calibration.design, calibration.seed,
-                                                 calibration.dt_s)
+            try:
+                std_model, cal = calibrate_estimator(in_memory, calibration.vehicle, calibration.effects,
+                                                     calibration.catalogue, calibration.design, calibration.seed,
+                                                     calibration.dt_s)
+            except (ConfigError, DataError) as exc:
+                raise type(exc)(f"train_estimator.calibration, network {spec.name}: {exc}") from None
             summary["std_model"] = std_model.to_dict()
             summary.update({f"calibration_{k}": v for k, v in cal.items() if k != "mass_range_kg"})
             summary["calibration_s"] = time.perf_counter() - t_cal
@@ -305,10 +308,18 @@ def calibration_jobs(params: Mapping[str, Any], specs: list[EstimatorSpec]) -> d
     catalogue = gen.datasets.get("estimator")
     jobs = {}
     for spec in specs:
-        if "pedal_pct" in spec.features and catalogue is not None:
-            seed = int(dataset_seed(gen.seed, f"calibration_{spec.name}").generate_state(1)[0])
-            jobs[spec.name] = CalibrationJob(gen.vehicles[spec.vehicle], gen.effects, catalogue, design, seed,
-                                             gen.dt_s)
+        if spec.block != "truck" or "pedal_pct" not in spec.features:
+            continue  # the std model describes pedal-onset windows of the truck manoeuvres
+        if catalogue is None or getattr(catalogue, "vehicle", None) != spec.vehicle:
+            raise ConfigError(f"train_estimator.calibration is set, but network {spec.name} has no training "
+                              f"catalogue datasets.estimator for vehicle {spec.vehicle!r} to draw its logs from "
+                              "(set train_estimator.calibration: null)")
+        if design.duration_s < spec.sequence_s:
+            raise ConfigError(f"train_estimator.calibration.duration_s = {design.duration_s:g} s: network "
+                              f"{spec.name} needs logs of at least its {spec.sequence_s:g} s window")
+        seed = int(dataset_seed(gen.seed, f"calibration_{spec.name}").generate_state(1)[0])
+        jobs[spec.name] = CalibrationJob(gen.vehicles[spec.vehicle], gen.effects, catalogue, design, seed,
+                                         gen.dt_s)
     return jobs
 
 

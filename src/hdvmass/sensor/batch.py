@@ -365,7 +365,14 @@ class LearnedSettings:
             overrides = {**defaults, **overrides}
         if isinstance(metrics.get("std_model"), dict) and "std_model" not in overrides:
             overrides = {**overrides, "std_model": RelStdModel.from_dict(metrics["std_model"])}
-        return cls(n_steps, rate, rel, **overrides)
+        settings = cls(n_steps, rate, rel, **overrides)
+        sm = settings.std_model
+        if sm is not None and (settings.accel_min_mps2 is None or settings.accel_min_mps2 < sm.accel_min_mps2):
+            # weaker windows than the calibration saw would get the std of the weakest it saw: too small
+            raise ConfigError(f"accel_min_mps2 = {settings.accel_min_mps2}: the checkpoint's std model was "
+                              f"calibrated on windows with a >= {sm.accel_min_mps2:g} m/s^2; expected at least "
+                              "that (or std_model=None)")
+        return settings
 
     def window_rel_std(self, accel_mps2: np.ndarray | float) -> np.ndarray:
         """std / mass of windows with these mean accelerations."""

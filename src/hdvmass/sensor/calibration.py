@@ -16,10 +16,10 @@ lie on the training grid (masses, speeds, pedals, ramp times), where the
 error is smallest. They are set on logs the network never saw - manoeuvres
 drawn continuously over the training catalogue's ranges, masses drawn over
 the network's range (:func:`hdvmass.sensor.simlogs.random_ramp_logs`) -
-in two halves:
+in two halves (alternate windows: even ones fit, odd ones calibrate):
 
-1. ``s0``, ``kappa``: Gaussian maximum likelihood on the first half;
-2. ``c``: split conformal prediction on the second half with the
+1. ``s0``, ``kappa``: Gaussian maximum likelihood on the even windows;
+2. ``c``: split conformal prediction on the odd windows with the
    normalised residual |e| / (k sigma_rel) (locally weighted split
    conformal: Lei et al. 2018, "Distribution-free predictive inference for
    regression", JASA 113(523)):
@@ -131,4 +131,6 @@ def fit_rel_std_model(rel_error: np.ndarray, accel_mps2: np.ndarray, *, coverage
     s0, kappa = _fit_gaussian(e[fit], a[fit])
     unit = RelStdModel(s0, kappa, 1.0, coverage, k_std, n_fit, n_conf, accel_min_mps2)
     scale = conformal_quantile(np.abs(e[conf]) / (k_std * unit.rel_std(a[conf])), coverage)
+    # one step up: k (scale u) must not round below the |e| whose score set the scale
+    scale = float(np.nextafter(scale, np.inf))
     return RelStdModel(s0, kappa, scale, coverage, k_std, n_fit, n_conf, accel_min_mps2)
