@@ -822,6 +822,8 @@ rls:
     derivative_polyorder: 3
     driveline_efficiency: true
     use_wind: false
+    torque_latency_s: null
+    speed_dependent_rolling: true
   reliable_threshold_pct: 3.0
   label_datasets:
   - supervisor

@@ -16,6 +16,8 @@ Log sets:
   60-90 km/h, other hold times than in training, 900 s, new masses;
 * ``random_pedal_exact_torque``: the same with an exact ECU torque (no gain
   error, offset or delay): the estimator's own accuracy, without the floor;
+  estimated with the truck's file saying so (torque latency 0 s), as a user
+  describes the signals of their own vehicle;
 * ``wltc``: WLTC class 2 cut at the top speed (thesis 5.2), whole cycle, new masses;
 * ``ramps``: top-gear pedal steps and ramps, 20 s (the thesis 5.2 manoeuvre)
   with initial speeds, pedals, ramp times and masses off the training grid,
@@ -80,14 +82,14 @@ def _stats(err_pct: np.ndarray, target: float) -> dict:
 
 
 def run_method(method: str, logs: list[tuple[pd.DataFrame, dict]], tmp: Path, model: Path | None,
-               only_reliable: bool = False) -> dict:
+               only_reliable: bool = False, vehicle: str = "truck") -> dict:
     rows = []
     per_sample_in, per_sample_n = 0, 0
     for i, (df, sc) in enumerate(logs):
         log = tmp / f"log_{i}.parquet"
         df.drop(columns=[c for c in df.columns if c.startswith("true_")]).to_parquet(log, index=False)
         out = tmp / f"est_{method}_{i}.parquet"
-        argv = ["estimate", str(log), "--vehicle", "truck", "--method", method, "--out", str(out)]
+        argv = ["estimate", str(log), "--vehicle", vehicle, "--method", method, "--out", str(out)]
         if model is not None:
             argv += ["--model", str(model)]
         with contextlib.redirect_stdout(io.StringIO()):
@@ -171,20 +173,29 @@ def main(argv: list[str] | None = None) -> int:
                     "log_sets": {"random_pedal": {"n": len(pedal_logs), "duration_s": args.duration_s,
                                                   "masses_kg": m_pedal.tolist()},
                                  "random_pedal_exact_torque": {"n": len(exact_logs), "duration_s": args.duration_s,
+                                                               "vehicle_torque_latency_s": 0.0,
                                                                "masses_kg": m_exact.tolist(),
                                                                "effects": "ecu_torque_error off"},
                                  "wltc": {"n": len(wltc), "masses_kg": [7130.0 + w_step * i for i in range(len(wltc))]}},
                     "methods": {}}
     with tempfile.TemporaryDirectory(prefix="hdvmass-vls-") as tmp:
         tmp_path = Path(tmp)
+        # the exact-torque logs' torque has no latency: their vehicle file says so
+        raw = yaml.safe_load((ROOT / "conf" / "vehicle" / "truck.yaml").read_text())
+        raw["sensors"]["engine_torque_nm"]["delay_s"] = 0.0
+        raw["sources"]["sensors"]["engine_torque_nm"] += "; latency 0 s: the exact-torque benchmark logs"
+        exact_vehicle = tmp_path / "truck_exact_torque.yaml"
+        exact_vehicle.write_text(yaml.safe_dump(raw, sort_keys=False))
         res = result["methods"]
         res["rls"] = {"random_pedal": run_method("rls", pedal_logs, tmp_path, None),
-                      "random_pedal_exact_torque": run_method("rls", exact_logs, tmp_path, None),
+                      "random_pedal_exact_torque": run_method("rls", exact_logs, tmp_path, None,
+                                                              vehicle=str(exact_vehicle)),
                       "wltc": run_method("rls", wltc, tmp_path, None)}
         if supervisor is not None:
             res["supervised-rls"] = {
                 "random_pedal": run_method("supervised-rls", pedal_logs, tmp_path, supervisor),
-                "random_pedal_exact_torque": run_method("supervised-rls", exact_logs, tmp_path, supervisor),
+                "random_pedal_exact_torque": run_method("supervised-rls", exact_logs, tmp_path, supervisor,
+                                                        vehicle=str(exact_vehicle)),
                 "wltc": run_method("supervised-rls", wltc, tmp_path, supervisor)}
         if estimator is not None:
             ck = torch.load(estimator, map_location="cpu", weights_only=True)

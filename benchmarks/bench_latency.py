@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import gc
 import io
 import json
 import os
@@ -60,13 +61,28 @@ SUP_FEATURES = ("speed_mps", "engine_speed_rpm", "engine_torque_nm", "accel_mps2
 
 
 def _per_call_us(fn, args_list, repeat: int = 3) -> float:
-    """Best of ``repeat`` passes over ``args_list``: mean microseconds per call."""
+    """Best of ``repeat`` passes over ``args_list``: mean microseconds per call.
+
+    The garbage collector is off while a pass runs, as in :mod:`timeit`: the
+    benchmark holds a whole log as Python objects, and a full collection over
+    them, triggered by whichever estimator happens to be timed, cost that one
+    up to 2x.
+    """
     best = float("inf")
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        for a in args_list:
-            fn(a)
-        best = min(best, (time.perf_counter() - t0) / len(args_list))
+    enabled = gc.isenabled()
+    try:
+        for _ in range(repeat):
+            gc.collect()
+            gc.disable()
+            t0 = time.perf_counter()
+            for a in args_list:
+                fn(a)
+            best = min(best, (time.perf_counter() - t0) / len(args_list))
+            if enabled:
+                gc.enable()
+    finally:
+        if enabled:
+            gc.enable()
     return best * 1e6
 
 

@@ -53,6 +53,8 @@ rls:
     derivative_polyorder: 3
     driveline_efficiency: true
     use_wind: false
+    torque_latency_s: null    # the reported torque's latency, s; null: the vehicle file's (sensors.engine_torque_nm.delay_s)
+    speed_dependent_rolling: true  # mu(v) of the vehicle's tyres instead of one coefficient
   reliable_threshold_pct: 3.0 # thesis 4.4: label 1 when |m_hat - m| / m <= 3 %
   label_datasets: [supervisor, supervisor_multi, supervisor_unseen]  # the first also gets the variant table
   test_only_datasets: [supervisor_unseen]

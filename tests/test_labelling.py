@@ -37,8 +37,9 @@ def ideal_logs(truck):
 def test_every_variant_recovers_the_mass_without_model_gap(truck, ideal_logs, variant):
     sig, masses = ideal_logs
     usable = np.ones(sig["speed_mps"].shape, bool)
-    # the ideal simulator has a lossless driveline: so must the regressor
-    ideal = {**RLS, "regressors": {"accel_source": "accelerometer", "driveline_efficiency": False}}
+    # the ideal simulator has a lossless driveline, no delay and one rolling coefficient: so must the regressor
+    ideal = {**RLS, "regressors": {"accel_source": "accelerometer", "driveline_efficiency": False,
+                                   "torque_latency_s": 0.0, "speed_dependent_rolling": False}}
     m_hat = estimate_mass(sig, usable, truck, RATE, ideal, variant)
     err = np.abs(m_hat[:, -1] - masses) / masses
     assert err.max() < 1e-3, f"{variant}: {err}"
@@ -49,7 +50,7 @@ def test_regressors_match_the_truth_model(truck):
     fx = Effects(sensor_noise=False, sensor_bias=False, sensor_quantisation=False, sensor_delay=False,
                  ecu_torque_error=False, tyre_slip=False)
     sig, truth = logged(truck, fx, [11000.0], 300)
-    reg = compute_regressors(sig, truck, RATE, RegressorConfig(accel_source="speed"))
+    reg = compute_regressors(sig, truck, RATE, RegressorConfig(accel_source="speed", torque_latency_s=0.0))
     f_true = truth["true_traction_force_n"]
     core = slice(100, -100)
     rel = np.abs(reg.f_traction_n[:, core] - f_true[:, core]) / np.abs(f_true[:, core]).mean()
@@ -107,8 +108,10 @@ def test_the_gain_free_label_sees_through_the_torque_gain_error(tmp_path):
     p = compose_params(["profile=smoke", "effects=ideal", "effects.ecu_torque_error=true",
                         "vehicles.truck.sensors.torque_gain_error_std=0.05"])
     p["sim"]["n_jobs"] = 1
-    # the ideal simulator has a lossless driveline: so must the regressor
-    p["rls"]["regressors"].update(accel_source="accelerometer", driveline_efficiency=False)
+    # the ideal simulator has a lossless driveline, no signal delay and one rolling coefficient: so must the
+    # regressor
+    p["rls"]["regressors"].update(accel_source="accelerometer", driveline_efficiency=False, torque_latency_s=0.0,
+                                  speed_dependent_rolling=False)
     generate_all(generate_config(p), tmp_path / "raw")
     preprocess_all(p, tmp_path / "raw", tmp_path / "prepared")
     label_all(p, tmp_path / "prepared", tmp_path / "labelled", tmp_path / "rls_label.json", tmp_path / "v.md")
@@ -121,3 +124,46 @@ def test_the_gain_free_label_sees_through_the_torque_gain_error(tmp_path):
     assert off.any(), "the draw gave no run with a gain error above 4 %; pick another seed"
     # a run whose torque reads more than 4 % wrong is never within 3 % by the thesis label
     assert (share[off] < 0.05).all()
+
+
+def test_the_torque_latency_is_undone_sample_for_sample(truck):
+    # the same drive with and without the ECU's 50 ms delay: paired with the torque reported d samples
+    # later, the delayed log gives the undelayed log's regressors wherever both have a torque
+    base = dict(sensor_noise=False, sensor_bias=False, sensor_quantisation=False, tyre_slip=False)
+    sig_late, _ = logged(truck, Effects(**base, sensor_delay=True), [10000.0], 60)
+    sig_now, _ = logged(truck, Effects(**base, sensor_delay=False), [10000.0], 60)
+    d = int(round(truck.sensors.engine_torque_nm.delay_s * RATE))
+    assert d == 5
+    assert not np.allclose(sig_late["engine_torque_nm"], sig_now["engine_torque_nm"])
+    undone = compute_regressors(sig_late, truck, RATE, RegressorConfig())  # the vehicle's latency
+    as_logged = compute_regressors(sig_late, truck, RATE, RegressorConfig(torque_latency_s=0.0))
+    truth = compute_regressors(sig_now, truck, RATE, RegressorConfig(torque_latency_s=0.0))
+    np.testing.assert_allclose(undone.phi_n[:, :-d], truth.phi_n[:, :-d], rtol=1e-12, atol=1e-9)
+    assert not np.allclose(as_logged.phi_n, truth.phi_n)
+    # the last d samples have no torque yet: not valid, not used
+    assert not undone.valid[:, -d:].any() and (undone.phi_n[:, -d:] == 0).all()
+
+
+def test_the_rolling_coefficient_follows_the_measured_speed(truck):
+    sig, _ = logged(truck, Effects(), [9000.0], 30)
+    on = compute_regressors(sig, truck, RATE, RegressorConfig())
+    off = compute_regressors(sig, truck, RATE, RegressorConfig(speed_dependent_rolling=False))
+    t = truck.tyres
+    g = 9.80665
+    expected = g * t.rolling_coef_slope_per_mps * (sig["speed_mps"] - t.rolling_ref_speed_mps) * np.cos(sig["grade_rad"])
+    ok = on.valid & off.valid
+    np.testing.assert_allclose((on.y_mps2 - off.y_mps2)[ok], expected[ok], atol=1e-12)
+    np.testing.assert_array_equal(on.phi_n, off.phi_n)
+
+
+@pytest.mark.parametrize("bad", [-0.01, 2.0, float("nan"), True, "50 ms"])
+def test_a_bad_torque_latency_is_named(bad):
+    with pytest.raises(ConfigError, match="torque_latency_s"):
+        RegressorConfig(torque_latency_s=bad)
+
+
+def test_a_latency_beyond_half_the_derivative_window_is_refused(truck):
+    sig, _ = logged(truck, Effects(), [9000.0], 10)
+    # 0.3 s at 100 Hz is 30 samples, half the 0.51 s window is 25
+    with pytest.raises(ConfigError, match=r"0\.3 s is 30 samples.*25 samples"):
+        compute_regressors(sig, truck, RATE, RegressorConfig(torque_latency_s=0.3))

@@ -63,8 +63,10 @@ def test_stream_equals_batch(truck, log_9t, variant, min_net_force_n, pedal_gate
 
 
 def test_rls_recovers_known_mass_on_the_rls_model(truck, ideal_logs):
-    # the ideal simulator has a lossless driveline: so must the regressor
-    cfg = RlsSensorConfig(regressors=RegressorConfig(driveline_efficiency=False), torque_gain_std=0.0)
+    # the ideal simulator has a lossless driveline, no signal delay and one rolling coefficient: so must the
+    # regressor
+    ideal = RegressorConfig(driveline_efficiency=False, torque_latency_s=0.0, speed_dependent_rolling=False)
+    cfg = RlsSensorConfig(regressors=ideal, torque_gain_std=0.0)
     for df, row in ideal_logs:
         tr = rls_trace(check_log(df, truck, rls_required(cfg)), truck, cfg)
         m = row["mass_kg"]

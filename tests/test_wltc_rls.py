@@ -22,8 +22,8 @@ RETARDER_N = 3_000.0  # ~0.25 m/s2 at 12 t, within the 12 kN of the truck's reta
 
 def rls_params(exclude_pedal_released: bool) -> dict:
     return {"window_s": 120, "regularisation": 1e6, "theta0_per_kg": 1e-4,
-            "regressors": {"accel_source": "speed", "driveline_efficiency": False,
-                           "exclude_pedal_released": exclude_pedal_released}}
+            "regressors": {"accel_source": "speed", "driveline_efficiency": False, "torque_latency_s": 0.0,
+                           "speed_dependent_rolling": False, "exclude_pedal_released": exclude_pedal_released}}
 
 
 def retarder_log(truck, seconds: float = 240.0) -> dict[str, np.ndarray]:
@@ -74,8 +74,9 @@ def test_excluding_released_pedal_removes_the_retarder_bias(truck):
 
 def test_released_pedal_samples_are_invalid_only_with_the_gate(truck):
     sig = retarder_log(truck, seconds=60.0)
-    off = compute_regressors(sig, truck, RATE_HZ, RegressorConfig(exclude_pedal_released=False))
-    on = compute_regressors(sig, truck, RATE_HZ, RegressorConfig(exclude_pedal_released=True))
+    # the synthetic log's torque has no latency
+    off = compute_regressors(sig, truck, RATE_HZ, RegressorConfig(exclude_pedal_released=False, torque_latency_s=0.0))
+    on = compute_regressors(sig, truck, RATE_HZ, RegressorConfig(exclude_pedal_released=True, torque_latency_s=0.0))
     released = sig["pedal_pct"] <= 0.0
     assert off.valid[released].all()
     assert not on.valid[released].any() and on.valid[~released].all()

@@ -40,6 +40,27 @@ lose 0.7 points of their within-3 % share. Off by default: it needs the
 pedal signal, which not every log carries; a logged retarder torque
 (SAE J1939-71 ERC1, SPN 520) in the criteria would be the direct fix.
 
+Torque latency (``torque_latency_s``): the ECU's torque arrives later than
+the speed it moved (SAE J1939-71 EEC1 is broadcast every 10 ms and the
+reported torque is a model of the fuelling, so 50 ms in all, the vehicle
+file's ``sensors.engine_torque_nm.delay_s``). Paired with the acceleration
+of the same time stamp, a rising torque reads low and a falling one high,
+and on the press-and-release cycle the 50 ms moved the supervisor's RLS by
++2.4 points (mean final error +0.52 % against -1.91 % with the delay off in
+the simulator; 20 runs of 900 s, benchmarks/rls_bias_sources.py). The
+regressors therefore pair the torque reported d = round(latency x rate)
+samples later with each sample, which gives the no-delay result exactly. This
+looks d samples ahead, which the virtual sensor's causal delay of half a
+derivative window already covers, so d may not exceed that half window.
+None takes the vehicle file's latency; 0 pairs the samples as logged.
+
+Rolling resistance (``speed_dependent_rolling``): eq. 4.1 has one rolling
+coefficient. Radial truck tyres roll harder with speed (the vehicle's
+``tyres.rolling_coef_slope_per_mps``, Wong 2008 sec. 1.2), which moves
+mu g by 0.014 m/s2 across 60-95 km/h, a fifth of mu g itself; with an
+exact ECU torque the one coefficient gave -1.15 % and mu(v) -0.04 % (the
+same runs). The coefficient is evaluated at the measured speed.
+
 Arrays are shaped (n_scenarios, n_steps); every signal of one call shares
 one sample rate.
 """
@@ -53,6 +74,7 @@ import numpy as np
 from scipy.signal import savgol_filter
 
 from hdvmass.errors import ConfigError, DataError
+from hdvmass.physics.road_load import rolling_coef
 from hdvmass.physics.vehicle import G_MPS2, VehicleParams
 
 RADPS_PER_RPM = 2.0 * np.pi / 60.0
@@ -68,6 +90,9 @@ class RegressorConfig:
     use_wind: bool = False  # wind is rarely known at road level (thesis 4.1): off by default
     # drop samples with the accelerator fully released, where an auxiliary brake may act (module docstring)
     exclude_pedal_released: bool = False
+    # pair the torque reported this much later with each sample (module docstring); None: the vehicle's
+    torque_latency_s: float | None = None
+    speed_dependent_rolling: bool = True
 
     def __post_init__(self) -> None:
         if self.accel_source not in ("accelerometer", "speed"):
@@ -79,6 +104,14 @@ class RegressorConfig:
         if self.derivative_polyorder not in (1, 2, 3):
             raise ConfigError(f"rls.regressors.derivative_polyorder = {self.derivative_polyorder}: "
                               "expected 1, 2 or 3")
+        lat = self.torque_latency_s
+        if lat is not None and (isinstance(lat, bool) or not isinstance(lat, (int, float))
+                                or not np.isfinite(lat) or not 0 <= lat <= 1):
+            raise ConfigError(f"rls.regressors.torque_latency_s = {lat!r}: expected null (the vehicle's) "
+                              "or seconds in [0, 1]")
+        if not isinstance(self.speed_dependent_rolling, bool):
+            raise ConfigError(f"rls.regressors.speed_dependent_rolling = {self.speed_dependent_rolling!r}: "
+                              "expected true or false")
 
 
 @dataclass(frozen=True)
@@ -90,9 +123,27 @@ class Regressors:
     accel_mps2: np.ndarray     # (n, T): the acceleration in y (kinematic, or as the accelerometer reads it)
 
 
+def derivative_window_samples(config: RegressorConfig, rate_hz: float) -> int:
+    """The Savitzky-Golay window of :func:`smooth_derivative` for ``config``, in samples."""
+    # odd, longer than the order
+    return max(config.derivative_polyorder + 2, int(round(config.derivative_window_s * rate_hz)) | 1)
+
+
+def torque_shift_samples(config: RegressorConfig, vehicle: VehicleParams, rate_hz: float) -> int:
+    """d: the regressors pair sample j with the torque reported at j + d (module docstring)."""
+    lat = vehicle.sensors.engine_torque_nm.delay_s if config.torque_latency_s is None else config.torque_latency_s
+    d = int(np.floor(float(lat) * rate_hz + 0.5))
+    half = derivative_window_samples(config, rate_hz) // 2
+    if d > half:
+        raise ConfigError(f"rls.regressors.torque_latency_s: a latency of {lat} s is {d} samples at {rate_hz} Hz, "
+                          f"more than the {half} samples of half the derivative window "
+                          f"({config.derivative_window_s} s); widen the window or lower the latency")
+    return d
+
+
 def smooth_derivative(x: np.ndarray, rate_hz: float, window_s: float, polyorder: int) -> np.ndarray:
     """d/dt along time by a Savitzky-Golay filter (least-squares polynomial over a sliding window)."""
-    window = max(polyorder + 2, int(round(window_s * rate_hz)) | 1)  # odd, longer than the order
+    window = max(polyorder + 2, int(round(window_s * rate_hz)) | 1)  # as derivative_window_samples
     if x.shape[-1] < window:
         raise DataError(f"record of {x.shape[-1]} samples is shorter than the {window}-sample derivative window")
     return savgol_filter(x, window, polyorder, deriv=1, delta=1.0 / rate_hz, axis=-1, mode="interp")
@@ -108,6 +159,10 @@ def compute_regressors(signals: dict[str, np.ndarray], vehicle: VehicleParams, r
         raise DataError(f"missing signal(s) {missing}: the RLS regressors need {needed}")
     speed = np.asarray(signals["speed_mps"], dtype=float)
     torque = np.asarray(signals["engine_torque_nm"], dtype=float)
+    d = torque_shift_samples(config, vehicle, rate_hz)
+    if d > 0:
+        # the torque that belongs to sample j arrives at j + d; the last d samples have none yet
+        torque = np.concatenate([torque[..., d:], np.full(torque.shape[:-1] + (d,), np.nan)], axis=-1)
     omega_e = np.asarray(signals["engine_speed_rpm"], dtype=float) * RADPS_PER_RPM
     gear = np.asarray(signals["gear"]).astype(int)
     n_gears = vehicle.driveline.n_gears
@@ -134,7 +189,7 @@ def compute_regressors(signals: dict[str, np.ndarray], vehicle: VehicleParams, r
     f_aero = 0.5 * b.air_density_kgpm3 * b.drag_coef * b.frontal_area_m2 * v_air * np.abs(v_air)
     phi = np.where(engaged, f_traction - f_aero, 0.0)
     grade = np.asarray(signals.get("grade_rad", np.zeros_like(speed)), dtype=float)
-    mu = vehicle.tyres.rolling_coef
+    mu = rolling_coef(vehicle, speed, config.speed_dependent_rolling)
     if config.accel_source == "accelerometer":
         # the accelerometer already reads a + g sin(gamma)
         a = np.asarray(signals["accel_mps2"], dtype=float)

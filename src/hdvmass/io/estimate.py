@@ -130,7 +130,7 @@ def estimate_file(log_path: str | os.PathLike[str], vehicle: str, method: str, m
 
         config = replace(THESIS_RLS, variant=rls_variant)
     else:
-        config = RlsSensorConfig(variant=rls_variant, min_net_force_n=2000.0)
+        config = RlsSensorConfig(variant=rls_variant)  # the sensor default: drive-force selection on
     ckpt = None
     if method != "rls":
         if model is None:

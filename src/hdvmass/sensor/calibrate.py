@@ -82,7 +82,7 @@ def calibrate_estimator(ckpt: Checkpoint, vehicle: VehicleParams, effects: Effec
         ramp_time_s=(min(catalogue.ramp_times_s), max(catalogue.ramp_times_s)),
         duration_s=design.duration_s, sample_rate_hz=catalogue.sample_rate_hz, effects=effects, dt_s=dt_s)
     needed = list(dict.fromkeys([*source_columns(ckpt.feature_names), "speed_mps", "gear"]))
-    config = RlsSensorConfig(min_net_force_n=2000.0)  # what `hdvmass estimate --method lstm` runs with
+    config = RlsSensorConfig()  # what `hdvmass estimate --method lstm` runs with
     errors, accels = [], []
     for i, (df, scenario) in enumerate(logs):
         log = check_log(df.drop(columns=[c for c in df.columns if c.startswith("true_")]), vehicle, needed,

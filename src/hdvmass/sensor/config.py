@@ -42,17 +42,16 @@ from hdvmass.dataprep.prepare import Criteria
 from hdvmass.errors import ConfigError
 from hdvmass.estimation import rls
 from hdvmass.estimation.labelling import VARIANTS, rls_config
-from hdvmass.estimation.regressors import RADPS_PER_RPM, RegressorConfig
-from hdvmass.physics.vehicle import G_MPS2, VehicleParams
+from hdvmass.estimation.regressors import (
+    RADPS_PER_RPM,
+    RegressorConfig,
+    derivative_window_samples,
+    torque_shift_samples,
+)
+from hdvmass.physics.vehicle import VehicleParams
 from hdvmass.sensor import rls_kernel as K
 
 __all__ = ["RlsSensorConfig", "derivative_window_samples", "default_criteria"]
-
-
-def derivative_window_samples(config: RegressorConfig, rate_hz: float) -> int:
-    """The Savitzky-Golay window of :func:`hdvmass.estimation.regressors.smooth_derivative`, in samples."""
-    # same rule as smooth_derivative: odd, longer than the order
-    return max(config.derivative_polyorder + 2, int(round(config.derivative_window_s * rate_hz)) | 1)
 
 
 def default_criteria(vehicle: VehicleParams) -> Criteria:
@@ -204,7 +203,12 @@ class RlsSensorConfig:
         cfg[K.C_REL] = self.reliable_pct / 100.0
         b = vehicle.body
         cfg[K.C_KAERO] = 0.5 * b.air_density_kgpm3 * b.drag_coef * b.frontal_area_m2
-        cfg[K.C_MUG] = vehicle.tyres.rolling_coef * G_MPS2
+        t = vehicle.tyres
+        # mu(v) = mu + slope (v - v_ref) (hdvmass.physics.road_load.rolling_coef)
+        cfg[K.C_MU] = t.rolling_coef
+        cfg[K.C_MU_SLOPE] = t.rolling_coef_slope_per_mps if self.regressors.speed_dependent_rolling else 0.0
+        cfg[K.C_V_REF] = t.rolling_ref_speed_mps
+        cfg[K.C_TQ_SHIFT] = torque_shift_samples(self.regressors, vehicle, rate_hz)
         cfg[K.C_R_WHEEL] = vehicle.tyres.wheel_radius_m
         cfg[K.C_EFF] = float(self.regressors.driveline_efficiency)
         cfg[K.C_ACC_SRC] = float(self.regressors.accel_source == "accelerometer")

@@ -49,10 +49,10 @@ N_ST = 15
 
 # config slots
 (C_VARIANT, C_H, C_NW, C_R, C_TH0, C_W, C_LAM, C_PMAX, C_RESET, C_LAM2, C_R2, C_TH20, C_PMAX2,
- C_THMIN, C_THMAX, C_LAMRES, C_CORR, C_GAIN, C_PRIOR_STD, C_REL, C_KAERO, C_MUG, C_R_WHEEL,
+ C_THMIN, C_THMAX, C_LAMRES, C_CORR, C_GAIN, C_PRIOR_STD, C_REL, C_KAERO, C_MU, C_R_WHEEL,
  C_EFF, C_ACC_SRC, C_USE_WIND, C_HAS_CLUTCH, C_HAS_BRAKE, C_CRIT_GEAR, C_V_LO, C_V_HI,
- C_CRIT_CLUTCH, C_CRIT_BRAKE, C_N_GEARS, C_MIN_PHI, C_EXCL_PEDAL) = range(36)
-N_CFG = 36
+ C_CRIT_CLUTCH, C_CRIT_BRAKE, C_N_GEARS, C_MIN_PHI, C_EXCL_PEDAL, C_MU_SLOPE, C_V_REF, C_TQ_SHIFT) = range(39)
+N_CFG = 39
 
 SLIDING_WINDOW, CONSTANT_FORGETTING, EXPONENTIAL_RESETTING, VAHIDI = 0, 1, 2, 3
 from hdvmass.physics.vehicle import G_MPS2  # noqa: E402  (the regressors' gravity)
@@ -188,7 +188,8 @@ def step(st: np.ndarray, raw: np.ndarray, ring: np.ndarray, cfg: np.ndarray, tab
                     engaged = engaged and raw[j_slot, R_CLUTCH] != 0.0
                 g_idx = min(max(gear, 1), n_gears) - 1
                 # eq. 3.41: F_traction = N_g N_fd (T_eng - J_eq dw_eng/dt) / r_wheel
-                t_net = raw[j_slot, R_TORQUE] - tab[g_idx, 1] * d_omega
+                # the torque of sample j is reported d samples later (RegressorConfig.torque_latency_s)
+                t_net = raw[(k - h + int(cfg[C_TQ_SHIFT])) % n_l, R_TORQUE] - tab[g_idx, 1] * d_omega
                 if cfg[C_EFF] != 0.0:
                     eta = tab[g_idx, 2]
                     t_net = t_net * (eta if t_net >= 0.0 else 1.0 / eta)
@@ -196,12 +197,14 @@ def step(st: np.ndarray, raw: np.ndarray, ring: np.ndarray, cfg: np.ndarray, tab
                 v_air = speed + raw[j_slot, R_WIND] if cfg[C_USE_WIND] != 0.0 else speed
                 f_aero = cfg[C_KAERO] * v_air * abs(v_air)  # eq. 3.35
                 grade = raw[j_slot, R_GRADE]
+                # mu(v) g, as rolling_coef(vehicle, v) * G_MPS2
+                mu_g = (cfg[C_MU] + cfg[C_MU_SLOPE] * (speed - cfg[C_V_REF])) * G_MPS2
                 if cfg[C_ACC_SRC] != 0.0:
                     a = raw[j_slot, R_ACCEL]
-                    yy = a + cfg[C_MUG] * math.cos(grade)
+                    yy = a + mu_g * math.cos(grade)
                 else:
                     a = d_speed
-                    yy = a + cfg[C_MUG] * math.cos(grade) + G_MPS2 * math.sin(grade)
+                    yy = a + mu_g * math.cos(grade) + G_MPS2 * math.sin(grade)
                 ph = f_tr - f_aero
                 valid = engaged and math.isfinite(ph) and math.isfinite(yy)
                 if cfg[C_EXCL_PEDAL] != 0.0:
