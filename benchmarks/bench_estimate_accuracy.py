@@ -64,6 +64,16 @@ from hdvmass.sensor.simlogs import ramp_logs, random_pedal_logs, random_ramp_log
 TARGET_PCT = {"rls": 3.0, "supervised-rls": 3.0, "lstm": 5.0}
 
 
+def _shown(path: Path | None) -> str | None:
+    """The model's path as the report stores it: relative to the repository when inside it."""
+    if path is None:
+        return None
+    try:
+        return str(path.resolve().relative_to(ROOT))
+    except ValueError:
+        return str(path)
+
+
 def _find(models: Path | None, explicit: Path | None, pattern: str) -> Path | None:
     if explicit is not None:
         return explicit
@@ -168,8 +178,7 @@ def main(argv: list[str] | None = None) -> int:
     w_step = 530.0
     wltc = wltc_logs(veh, 7130.0, w_step, args.n_wltc, seed=args.seed + 7, cycle_start_s=0.0)
     result: dict = {"vehicle": veh.name, "seed": args.seed, "torque_gain_error_std": veh.sensors.torque_gain_error_std,
-                    "models": {"supervisor": str(supervisor) if supervisor else None,
-                               "estimator": str(estimator) if estimator else None, "note": args.note},
+                    "models": {"supervisor": _shown(supervisor), "estimator": _shown(estimator), "note": args.note},
                     "log_sets": {"random_pedal": {"n": len(pedal_logs), "duration_s": args.duration_s,
                                                   "masses_kg": m_pedal.tolist()},
                                  "random_pedal_exact_torque": {"n": len(exact_logs), "duration_s": args.duration_s,

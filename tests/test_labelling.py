@@ -156,14 +156,35 @@ def test_the_rolling_coefficient_follows_the_measured_speed(truck):
     np.testing.assert_array_equal(on.phi_n, off.phi_n)
 
 
+def test_a_latency_of_half_a_sample_is_interpolated(truck):
+    # at 10 Hz the truck's 50 ms is half a sample: the torque paired with sample j is the mean of T[j] and
+    # T[j + 1], so wherever the drive torque is positive (one efficiency branch) the traction force is the
+    # mean of the forces with no shift and with a whole sample
+    sig, _ = logged(truck, Effects(), [9000.0], 60)
+    sig10 = {k: v[:, ::10] for k, v in sig.items()}
+    half = compute_regressors(sig10, truck, 10.0, RegressorConfig())
+    none = compute_regressors(sig10, truck, 10.0, RegressorConfig(torque_latency_s=0.0))
+    whole = compute_regressors(sig10, truck, 10.0, RegressorConfig(torque_latency_s=0.1))
+    ok = half.valid & none.valid & whole.valid & (none.f_traction_n > 0) & (whole.f_traction_n > 0)
+    assert ok.sum() > 300
+    np.testing.assert_allclose(half.f_traction_n[ok], 0.5 * (none.f_traction_n[ok] + whole.f_traction_n[ok]),
+                               rtol=1e-12)
+    assert not half.valid[:, -1].any()  # its second neighbour has not arrived
+
+
 @pytest.mark.parametrize("bad", [-0.01, 2.0, float("nan"), True, "50 ms"])
 def test_a_bad_torque_latency_is_named(bad):
-    with pytest.raises(ConfigError, match="torque_latency_s"):
+    with pytest.raises(ConfigError, match=r"torque_latency_s = .*expected null \(the vehicle's\) or seconds in \[0, 1\]"):
         RegressorConfig(torque_latency_s=bad)
 
 
 def test_a_latency_beyond_half_the_derivative_window_is_refused(truck):
     sig, _ = logged(truck, Effects(), [9000.0], 10)
     # 0.3 s at 100 Hz is 30 samples, half the 0.51 s window is 25
-    with pytest.raises(ConfigError, match=r"0\.3 s is 30 samples.*25 samples"):
+    with pytest.raises(ConfigError, match=r"rls.regressors.torque_latency_s: .* 0\.3 s is 30 samples.*25 samples"):
         compute_regressors(sig, truck, RATE, RegressorConfig(torque_latency_s=0.3))
+    # the same latency from the vehicle file names the vehicle's field
+    slow = truck.model_copy(update={"sensors": truck.sensors.model_copy(update={
+        "engine_torque_nm": truck.sensors.engine_torque_nm.model_copy(update={"delay_s": 0.3})})})
+    with pytest.raises(ConfigError, match=r"vehicle 'truck' sensors.engine_torque_nm.delay_s: .* 0\.3 s"):
+        compute_regressors(sig, slow, RATE, RegressorConfig())

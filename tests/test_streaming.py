@@ -62,6 +62,25 @@ def test_stream_equals_batch(truck, log_9t, variant, min_net_force_n, pedal_gate
     np.testing.assert_array_equal(again, out[:500])
 
 
+def test_stream_equals_batch_with_half_a_sample_of_torque_latency(truck, log_9t):
+    # at 10 Hz the truck's 50 ms latency is half a sample: both paths interpolate the torque
+    df = log_9t[0].iloc[::10].reset_index(drop=True)
+    # a weaker prior than the 100 Hz default: 10x fewer samples must move it within the 2 min log
+    cfg = RlsSensorConfig(window_s=30.0, regularisation=1e4)
+    log = check_log(df, truck, rls_required(cfg))
+    assert log.rate_hz == 10.0
+    batch = rls_trace(log, truck, cfg)
+    out = run_stream(RlsStream(truck, log.rate_hz, cfg), _rows(log))
+    np.testing.assert_allclose(out[:, 0], batch.mass_kg, rtol=1e-9)
+    np.testing.assert_allclose(out[:, 1], batch.mass_std_kg, rtol=1e-9)
+    np.testing.assert_array_equal(out[:, 2].astype(bool), batch.reliable)
+    assert np.ptp(batch.mass_kg) > 1000.0  # the estimate moved
+    # and the interpolation matters: the whole-sample shifts give other estimates
+    for lat in (0.0, 0.1):
+        whole = RlsSensorConfig(window_s=30.0, regularisation=1e4, regressors=RegressorConfig(torque_latency_s=lat))
+        assert not np.allclose(rls_trace(log, truck, whole).mass_kg, batch.mass_kg, rtol=1e-6)
+
+
 def test_rls_recovers_known_mass_on_the_rls_model(truck, ideal_logs):
     # the ideal simulator has a lossless driveline, no signal delay and one rolling coefficient: so must the
     # regressor

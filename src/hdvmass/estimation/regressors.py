@@ -48,11 +48,13 @@ of the same time stamp, a rising torque reads low and a falling one high,
 and on the press-and-release cycle the 50 ms moved the supervisor's RLS by
 +2.4 points (mean final error +0.52 % against -1.91 % with the delay off in
 the simulator; 20 runs of 900 s, benchmarks/rls_bias_sources.py). The
-regressors therefore pair the torque reported d = round(latency x rate)
-samples later with each sample, which gives the no-delay result exactly. This
-looks d samples ahead, which the virtual sensor's causal delay of half a
-derivative window already covers, so d may not exceed that half window.
-None takes the vehicle file's latency; 0 pairs the samples as logged.
+regressors therefore pair each sample with the torque reported
+latency x rate samples later, which gives the no-delay result exactly; a
+fraction of a sample (50 ms at 10 Hz) is interpolated linearly between the
+two neighbours. This looks ahead, which the virtual sensor's causal delay of
+half a derivative window already covers, so the shift (rounded up to whole
+samples) may not exceed that half window. None takes the vehicle file's
+latency; 0 pairs the samples as logged.
 
 Rolling resistance (``speed_dependent_rolling``): eq. 4.1 has one rolling
 coefficient. Radial truck tyres roll harder with speed (the vehicle's
@@ -129,16 +131,39 @@ def derivative_window_samples(config: RegressorConfig, rate_hz: float) -> int:
     return max(config.derivative_polyorder + 2, int(round(config.derivative_window_s * rate_hz)) | 1)
 
 
-def torque_shift_samples(config: RegressorConfig, vehicle: VehicleParams, rate_hz: float) -> int:
-    """d: the regressors pair sample j with the torque reported at j + d (module docstring)."""
-    lat = vehicle.sensors.engine_torque_nm.delay_s if config.torque_latency_s is None else config.torque_latency_s
-    d = int(np.floor(float(lat) * rate_hz + 0.5))
+def torque_shift_samples(config: RegressorConfig, vehicle: VehicleParams, rate_hz: float) -> tuple[int, float]:
+    """(d, f): sample j is paired with (1 - f) T[j + d] + f T[j + d + 1], the torque latency x rate later."""
+    from_vehicle = config.torque_latency_s is None
+    lat = float(vehicle.sensors.engine_torque_nm.delay_s if from_vehicle else config.torque_latency_s)
+    x = lat * rate_hz
+    if abs(x - round(x)) < 1e-9:
+        x = float(round(x))  # 0.05 s x 100 Hz is 5.000000000000001 in floating point: a whole 5 samples
+    d = int(np.floor(x))
+    f = x - d
     half = derivative_window_samples(config, rate_hz) // 2
-    if d > half:
-        raise ConfigError(f"rls.regressors.torque_latency_s: a latency of {lat} s is {d} samples at {rate_hz} Hz, "
-                          f"more than the {half} samples of half the derivative window "
-                          f"({config.derivative_window_s} s); widen the window or lower the latency")
-    return d
+    if d + (f > 0.0) > half:
+        name = (f"vehicle {vehicle.name!r} sensors.engine_torque_nm.delay_s" if from_vehicle
+                else "rls.regressors.torque_latency_s")
+        raise ConfigError(f"{name}: a torque latency of {lat} s is {x:g} samples at {rate_hz:g} Hz, more than the "
+                          f"{half} samples of half the derivative window ({config.derivative_window_s} s); "
+                          "widen rls.regressors.derivative_window_s or lower the latency")
+    return d, f
+
+
+def aligned_torque(torque_nm: np.ndarray, d: int, f: float) -> np.ndarray:
+    """(1 - f) T[j + d] + f T[j + d + 1] along time: the torque that belongs to sample j (module docstring).
+
+    NaN where it has not arrived yet (the last d, or d + 1, samples).
+    """
+    n_late = d + (f > 0.0)
+    if n_late == 0:
+        return torque_nm
+    t = torque_nm.shape[-1]
+    out = np.full(torque_nm.shape, np.nan)
+    if t > n_late:
+        early = torque_nm[..., d: t - n_late + d]
+        out[..., : t - n_late] = early if f == 0.0 else (1.0 - f) * early + f * torque_nm[..., d + 1: t - n_late + d + 1]
+    return out
 
 
 def smooth_derivative(x: np.ndarray, rate_hz: float, window_s: float, polyorder: int) -> np.ndarray:
@@ -159,10 +184,7 @@ def compute_regressors(signals: dict[str, np.ndarray], vehicle: VehicleParams, r
         raise DataError(f"missing signal(s) {missing}: the RLS regressors need {needed}")
     speed = np.asarray(signals["speed_mps"], dtype=float)
     torque = np.asarray(signals["engine_torque_nm"], dtype=float)
-    d = torque_shift_samples(config, vehicle, rate_hz)
-    if d > 0:
-        # the torque that belongs to sample j arrives at j + d; the last d samples have none yet
-        torque = np.concatenate([torque[..., d:], np.full(torque.shape[:-1] + (d,), np.nan)], axis=-1)
+    torque = aligned_torque(torque, *torque_shift_samples(config, vehicle, rate_hz))
     omega_e = np.asarray(signals["engine_speed_rpm"], dtype=float) * RADPS_PER_RPM
     gear = np.asarray(signals["gear"]).astype(int)
     n_gears = vehicle.driveline.n_gears

@@ -208,7 +208,7 @@ class RlsSensorConfig:
         cfg[K.C_MU] = t.rolling_coef
         cfg[K.C_MU_SLOPE] = t.rolling_coef_slope_per_mps if self.regressors.speed_dependent_rolling else 0.0
         cfg[K.C_V_REF] = t.rolling_ref_speed_mps
-        cfg[K.C_TQ_SHIFT] = torque_shift_samples(self.regressors, vehicle, rate_hz)
+        cfg[K.C_TQ_SHIFT], cfg[K.C_TQ_FRAC] = torque_shift_samples(self.regressors, vehicle, rate_hz)
         cfg[K.C_R_WHEEL] = vehicle.tyres.wheel_radius_m
         cfg[K.C_EFF] = float(self.regressors.driveline_efficiency)
         cfg[K.C_ACC_SRC] = float(self.regressors.accel_source == "accelerometer")

@@ -51,8 +51,9 @@ N_ST = 15
 (C_VARIANT, C_H, C_NW, C_R, C_TH0, C_W, C_LAM, C_PMAX, C_RESET, C_LAM2, C_R2, C_TH20, C_PMAX2,
  C_THMIN, C_THMAX, C_LAMRES, C_CORR, C_GAIN, C_PRIOR_STD, C_REL, C_KAERO, C_MU, C_R_WHEEL,
  C_EFF, C_ACC_SRC, C_USE_WIND, C_HAS_CLUTCH, C_HAS_BRAKE, C_CRIT_GEAR, C_V_LO, C_V_HI,
- C_CRIT_CLUTCH, C_CRIT_BRAKE, C_N_GEARS, C_MIN_PHI, C_EXCL_PEDAL, C_MU_SLOPE, C_V_REF, C_TQ_SHIFT) = range(39)
-N_CFG = 39
+ C_CRIT_CLUTCH, C_CRIT_BRAKE, C_N_GEARS, C_MIN_PHI, C_EXCL_PEDAL, C_MU_SLOPE, C_V_REF, C_TQ_SHIFT,
+ C_TQ_FRAC) = range(40)
+N_CFG = 40
 
 SLIDING_WINDOW, CONSTANT_FORGETTING, EXPONENTIAL_RESETTING, VAHIDI = 0, 1, 2, 3
 from hdvmass.physics.vehicle import G_MPS2  # noqa: E402  (the regressors' gravity)
@@ -188,8 +189,14 @@ def step(st: np.ndarray, raw: np.ndarray, ring: np.ndarray, cfg: np.ndarray, tab
                     engaged = engaged and raw[j_slot, R_CLUTCH] != 0.0
                 g_idx = min(max(gear, 1), n_gears) - 1
                 # eq. 3.41: F_traction = N_g N_fd (T_eng - J_eq dw_eng/dt) / r_wheel
-                # the torque of sample j is reported d samples later (RegressorConfig.torque_latency_s)
-                t_net = raw[(k - h + int(cfg[C_TQ_SHIFT])) % n_l, R_TORQUE] - tab[g_idx, 1] * d_omega
+                # the torque of sample j is reported d + f samples later (RegressorConfig.torque_latency_s),
+                # as aligned_torque interpolates it
+                d_tq = int(cfg[C_TQ_SHIFT])
+                f_tq = cfg[C_TQ_FRAC]
+                torque = raw[(k - h + d_tq) % n_l, R_TORQUE]
+                if f_tq != 0.0:
+                    torque = (1.0 - f_tq) * torque + f_tq * raw[(k - h + d_tq + 1) % n_l, R_TORQUE]
+                t_net = torque - tab[g_idx, 1] * d_omega
                 if cfg[C_EFF] != 0.0:
                     eta = tab[g_idx, 2]
                     t_net = t_net * (eta if t_net >= 0.0 else 1.0 / eta)
