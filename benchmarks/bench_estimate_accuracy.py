@@ -28,7 +28,8 @@ Log sets:
   the mass over the network's range - the distribution the window std is
   calibrated on (``train_estimator.calibration``), with other seeds.
 
-RLS methods run on random_pedal and wltc, the LSTM on ramps, random_ramps and wltc.
+RLS methods run on random_pedal and wltc (``rls-vahidi``: the RLS with
+``--rls-variant vahidi``), the LSTM on ramps, random_ramps and wltc.
 
     python benchmarks/bench_estimate_accuracy.py --models models
     python benchmarks/bench_estimate_accuracy.py --supervisor models/supervisor/supervisor.pt \
@@ -61,7 +62,9 @@ from hdvmass.physics.effects import Effects  # noqa: E402
 from hdvmass.physics.vehicle import VehicleParams  # noqa: E402
 from hdvmass.sensor.simlogs import ramp_logs, random_pedal_logs, random_ramp_logs, wltc_logs  # noqa: E402
 
-TARGET_PCT = {"rls": 3.0, "supervised-rls": 3.0, "lstm": 5.0}
+TARGET_PCT = {"rls": 3.0, "rls-vahidi": 3.0, "supervised-rls": 3.0, "lstm": 5.0}
+# a report key: the CLI's --method, and --rls-variant where it is not the default
+CLI_METHOD = {"rls-vahidi": ["--method", "rls", "--rls-variant", "vahidi"]}
 
 
 def _shown(path: Path | None) -> str | None:
@@ -99,7 +102,8 @@ def run_method(method: str, logs: list[tuple[pd.DataFrame, dict]], tmp: Path, mo
         log = tmp / f"log_{i}.parquet"
         df.drop(columns=[c for c in df.columns if c.startswith("true_")]).to_parquet(log, index=False)
         out = tmp / f"est_{method}_{i}.parquet"
-        argv = ["estimate", str(log), "--vehicle", vehicle, "--method", method, "--out", str(out)]
+        argv = ["estimate", str(log), "--vehicle", vehicle, *CLI_METHOD.get(method, ["--method", method]),
+                "--out", str(out)]
         if model is not None:
             argv += ["--model", str(model)]
         with contextlib.redirect_stdout(io.StringIO()):
@@ -200,6 +204,8 @@ def main(argv: list[str] | None = None) -> int:
                       "random_pedal_exact_torque": run_method("rls", exact_logs, tmp_path, None,
                                                               vehicle=str(exact_vehicle)),
                       "wltc": run_method("rls", wltc, tmp_path, None)}
+        res["rls-vahidi"] = {"random_pedal": run_method("rls-vahidi", pedal_logs, tmp_path, None),
+                             "wltc": run_method("rls-vahidi", wltc, tmp_path, None)}
         if supervisor is not None:
             res["supervised-rls"] = {
                 "random_pedal": run_method("supervised-rls", pedal_logs, tmp_path, supervisor),

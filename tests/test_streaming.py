@@ -1,6 +1,7 @@
 """Virtual load sensor: streaming estimators against the batch path, and known masses recovered."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -43,8 +44,8 @@ def _rows(log):
     return [dict(zip(cols, vals)) for vals in zip(*[log.signals[c] for c in cols])]
 
 
-@pytest.mark.parametrize("variant,min_net_force_n,pedal_gate", [(v, 2000.0, False) for v in VARIANTS]
-                         + [("sliding_window", None, False), ("vahidi", None, False), ("sliding_window", None, True)])
+@pytest.mark.parametrize("variant,min_net_force_n,pedal_gate", [(v, "auto", False) for v in VARIANTS]
+                         + [("constant_forgetting", None, False), ("sliding_window", None, True)])
 def test_stream_equals_batch(truck, log_9t, variant, min_net_force_n, pedal_gate):
     regressors = RegressorConfig(exclude_pedal_released=True) if pedal_gate else RegressorConfig()
     cfg = RlsSensorConfig(variant=variant, window_s=30.0, min_net_force_n=min_net_force_n, regressors=regressors)
@@ -246,3 +247,24 @@ def test_estimate_is_a_named_triple():
     e = Estimate(9000.0, 100.0, True)
     m, s, r = e
     assert (m, s, r) == (9000.0, 100.0, True) and math.isfinite(e.mass_std_kg)
+
+
+def test_vahidi_runs_without_the_drive_force_selection():
+    assert RlsSensorConfig().min_net_force_n == 2000.0
+    assert RlsSensorConfig(variant="vahidi").min_net_force_n is None
+    assert RlsSensorConfig(variant="vahidi", min_net_force_n="auto").min_net_force_n is None
+    with pytest.raises(ConfigError, match=r"min_net_force_n = 2000.0 with the 'vahidi' variant.*expected None"):
+        replace(RlsSensorConfig(), variant="vahidi")
+    with pytest.raises(ConfigError, match=r"min_net_force_n = 'always': expected 'auto', None or a finite force"):
+        RlsSensorConfig(min_net_force_n="always")
+
+
+@pytest.mark.parametrize("mass_kg,seed", [(7600.0, 31), (11800.0, 32)])
+def test_vahidi_sensor_recovers_the_mass_on_a_realistic_log(truck, mass_kg, seed):
+    # every simulator effect on (torque noise, offset, latency, slip); the gain error is the torque's, not the RLS's
+    df, row = random_pedal_logs(truck, [mass_kg], duration_s=600.0, seed=seed, speed_band_kph=(62.0, 92.0),
+                                hold_s=(1.5, 11.0))[0]
+    cfg = RlsSensorConfig(variant="vahidi")
+    log = check_log(df.drop(columns=[c for c in df.columns if c.startswith("true_")]), truck, rls_required(cfg))
+    m_hat = float(rls_trace(log, truck, cfg).mass_kg[-1])
+    assert abs(m_hat / (mass_kg * (1.0 + float(row["torque_gain_error"]))) - 1.0) < 0.04

@@ -130,7 +130,8 @@ def estimate_file(log_path: str | os.PathLike[str], vehicle: str, method: str, m
 
         config = replace(THESIS_RLS, variant=rls_variant)
     else:
-        config = RlsSensorConfig(variant=rls_variant)  # the sensor default: drive-force selection on
+        # the sensor default: the drive-force selection for the one-parameter variants, none for Vahidi
+        config = RlsSensorConfig(variant=rls_variant)
     ckpt = None
     if method != "rls":
         if model is None:

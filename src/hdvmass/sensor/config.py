@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
@@ -50,6 +50,9 @@ from hdvmass.estimation.regressors import (
 )
 from hdvmass.physics.vehicle import VehicleParams
 from hdvmass.sensor import rls_kernel as K
+
+# RlsSensorConfig.min_net_force_n of the one-parameter variants
+DRIVE_FORCE_N = 2000.0
 
 __all__ = ["RlsSensorConfig", "derivative_window_samples", "default_criteria"]
 
@@ -82,7 +85,15 @@ class RlsSensorConfig:
         press-and-release cycle it changed nothing with an exact torque and
         cost 0.5 points of mean error with the simulated ECU
         (benchmarks/bench_estimate_accuracy.py). The supervised RLS runs
-        without it: its supervisor learnt from the thesis RLS.
+        without it: its supervisor learnt from the thesis RLS. ``"auto"``
+        (the default): 2 kN for the one-parameter variants, None for Vahidi's
+        mass + grade model, which the selection breaks: its second parameter
+        is an intercept, identified by the spread of phi, and keeping only
+        phi >= 2 kN narrows that spread until the torque's noise flattens the
+        slope (errors-in-variables attenuation, the mass reads high). On 20
+        press-and-release runs of 900 s the final error went from +38 %
+        mean (std 39 %) with the selection to +2.3 % (std 0.24 %) without,
+        torque gain removed; the combination is refused.
     """
 
     variant: str = "sliding_window"
@@ -98,18 +109,24 @@ class RlsSensorConfig:
     torque_gain_std: float | None = None
     reliable_pct: float = 3.0
     prior_std_kg: float | None = None
-    min_net_force_n: float | None = 2000.0
+    min_net_force_n: float | None | Literal["auto"] = "auto"
 
     def __post_init__(self) -> None:
         if self.variant not in VARIANTS:
             raise ConfigError(f"rls variant = {self.variant!r}: expected one of {list(VARIANTS)}")
+        if isinstance(self.min_net_force_n, str) and self.min_net_force_n == "auto":
+            object.__setattr__(self, "min_net_force_n", None if self.variant == "vahidi" else DRIVE_FORCE_N)
         for name in ("window_s", "regularisation", "theta0_per_kg", "reliable_pct"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
                 raise ConfigError(f"RlsSensorConfig.{name} = {v!r}: expected a number > 0")
         f = self.min_net_force_n
         if f is not None and (isinstance(f, bool) or not isinstance(f, (int, float)) or not math.isfinite(f)):
-            raise ConfigError(f"RlsSensorConfig.min_net_force_n = {f!r}: expected None or a finite force in N")
+            raise ConfigError(f"RlsSensorConfig.min_net_force_n = {f!r}: expected 'auto', None or a finite force in N")
+        if f is not None and self.variant == "vahidi":
+            raise ConfigError(f"RlsSensorConfig.min_net_force_n = {f!r} with the 'vahidi' variant: the drive-force "
+                              "selection removes the low-force samples that identify its grade parameter and the "
+                              "mass reads high (+38 % on press-and-release runs); expected None or 'auto'")
         for name in ("residual_memory_s", "residual_correlation_samples", "prior_std_kg"):
             v = getattr(self, name)
             if v is not None and (not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0):
