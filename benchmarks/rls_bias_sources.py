@@ -69,6 +69,16 @@ def sensor_config(selection: str, regressors: dict) -> RlsSensorConfig:
     return replace(base, regressors=replace(base.regressors, **regressors))
 
 
+def press_release_runs(vehicle: VehicleParams, masses_kg: np.ndarray, duration_s: float, seed: int,
+                       effects: Effects = Effects()) -> list:
+    """One top-gear press-and-release log per mass (the supervisor's driving), seed + 10 i for the i-th."""
+    logs = []
+    for i, m in enumerate(masses_kg):
+        logs += random_pedal_logs(vehicle, [float(m)], duration_s, seed=seed + 10 * i,
+                                  speed_band_kph=(62.0, 92.0), hold_s=(1.5, 11.0), effects=effects)
+    return logs
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n-runs", type=int, default=20)
@@ -82,10 +92,7 @@ def main(argv: list[str] | None = None) -> int:
     table: dict = {}
     for row, extra in tqdm(EFFECT_ROWS.items(), desc="simulator rows"):
         effects = Effects(**extra)
-        logs = []
-        for i, m in enumerate(masses):
-            logs += random_pedal_logs(veh, [float(m)], args.duration_s, seed=args.seed + 10 * i,
-                                      speed_band_kph=(62.0, 92.0), hold_s=(1.5, 11.0), effects=effects)
+        logs = press_release_runs(veh, masses, args.duration_s, args.seed, effects)
         cells: dict = {}
         for sel in SELECTIONS:
             for col, reg in REGRESSOR_COLUMNS.items():

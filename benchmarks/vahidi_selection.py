@@ -37,7 +37,8 @@ from hdvmass.physics.vehicle import VehicleParams  # noqa: E402
 from hdvmass.sensor import batch  # noqa: E402
 from hdvmass.sensor.config import DRIVE_FORCE_N, RlsSensorConfig  # noqa: E402
 from hdvmass.sensor.log_check import check_log  # noqa: E402
-from hdvmass.sensor.simlogs import random_pedal_logs, wltc_logs  # noqa: E402
+from hdvmass.sensor.simlogs import wltc_logs  # noqa: E402
+from rls_bias_sources import press_release_runs  # noqa: E402  (the same runs as that benchmark)
 
 
 def selections() -> dict[str, RlsSensorConfig]:
@@ -59,11 +60,7 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     veh = VehicleParams.from_dict(yaml.safe_load((ROOT / "conf" / "vehicle" / "truck.yaml").read_text()))
     masses = np.round(np.random.default_rng(args.seed).uniform(7050.0, 12450.0, args.n_runs), 0)
-    pedal = []
-    for i, m in enumerate(masses):
-        pedal += random_pedal_logs(veh, [float(m)], args.duration_s, seed=args.seed + 10 * i,
-                                   speed_band_kph=(62.0, 92.0), hold_s=(1.5, 11.0))
-    log_sets = {"random_pedal": pedal,
+    log_sets = {"random_pedal": press_release_runs(veh, masses, args.duration_s, args.seed),
                 "wltc": wltc_logs(veh, 7130.0, 500.0, args.n_wltc, seed=args.seed + 7, cycle_start_s=0.0)}
     table: dict = {}
     for sel, cfg in tqdm(selections().items(), desc="selections"):
