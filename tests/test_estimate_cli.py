@@ -147,7 +147,7 @@ def test_wrong_vehicle_model_and_files(tmp_path, base_log, models, capsys):
         (_estimate(log, "--method", "lstm", "--model", str(models / "estimator_bus.pt")),
          "trained for vehicle 'city_bus', expected 'truck'"),
         (_estimate(log, "--method", "lstm", "--model", str(models / "estimator_wind.pt")), "'wind_mps'"),
-        (_estimate(log, "--method", "lstm", "--model", str(models / "supervisor.pt")), "holds a 'supervisor'"),
+        (_estimate(log, "--method", "lstm", "--model", str(models / "supervisor.pt")), "holds a network of kind 'supervisor'"),
         (_estimate(tmp_path / "none.parquet", "--method", "rls"), "no such log file"),
         (_estimate(log, "--method", "rls", "--out", str(tmp_path / "x.xlsx")), "unknown format '.xlsx'"),
     ]

@@ -78,7 +78,7 @@ def test_refuses_other_vehicle(saved):
 
 
 def test_refuses_other_kind(saved):
-    with pytest.raises(ConfigError, match="holds a 'estimator' network, expected a 'supervisor'"):
+    with pytest.raises(ConfigError, match="holds a network of kind 'estimator', expected kind 'supervisor'"):
         _load(saved[0], expected_kind="supervisor")
 
 

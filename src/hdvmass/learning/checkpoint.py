@@ -206,7 +206,7 @@ def checkpoint_from_dict(
     # What the caller expects: the configuration must point at the right model.
     kind = data["kind"]
     if kind != expected_kind:
-        raise ConfigError(f"{source}: holds a {kind!r} network, expected a {expected_kind!r}")
+        raise ConfigError(f"{source}: holds a network of kind {kind!r}, expected kind {expected_kind!r}")
     vehicle = data["vehicle"]
     if vehicle != expected_vehicle:
         raise ConfigError(f"{source}: trained for vehicle {vehicle!r}, expected {expected_vehicle!r}")

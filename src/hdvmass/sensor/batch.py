@@ -44,7 +44,8 @@ from hdvmass.physics.vehicle import VehicleParams
 from hdvmass.sensor.calibration import RelStdModel
 from hdvmass.sensor.config import RlsSensorConfig
 from hdvmass.sensor.log_check import CheckedLog
-from hdvmass.sensor.plausibility import SUPERVISED_MAX_REL_STD, inside_network_range, vehicle_mass_plausible
+from hdvmass.sensor.plausibility import (SUPERVISED_MAX_REL_STD, implausible_mass_note, inside_network_range,
+                                         vehicle_mass_plausible)
 
 __all__ = ["THESIS_RLS", "EstimateTrace", "LearnedSettings", "RlsCore", "SupervisorSettings", "LearnedWindows",
            "learned_prior_std_kg", "learned_range_kg", "learned_trace", "learned_windows",
@@ -193,17 +194,8 @@ def rls_trace(log: CheckedLog, vehicle: VehicleParams, config: RlsSensorConfig =
             "rate_hz": log.rate_hz, "delay_s": h / log.rate_hz,
             "final_mass_std_stat_kg": float(_delay(c.std_stat_kg, h, c.prior_std_kg)[-1])}
     if own[-1] and not reliable[-1]:
-        info["note"] = _implausible_note(float(mass[-1]), vehicle)
+        info["note"] = implausible_mass_note(float(mass[-1]), vehicle)
     return EstimateTrace("rls", log.t_s, mass, _delay(c.std_kg, h, c.prior_std_kg), reliable, info=info)
-
-
-def _implausible_note(mass_kg: float, vehicle: VehicleParams) -> str:
-    from hdvmass.sensor.plausibility import VEHICLE_MARGIN
-
-    lo = (1.0 - VEHICLE_MARGIN) * vehicle.body.mass_unladen_kg
-    hi = (1.0 + VEHICLE_MARGIN) * vehicle.body.mass_max_kg
-    return (f"{mass_kg:.0f} kg lies outside the masses vehicle '{vehicle.name}' can have ({lo:.0f}..{hi:.0f} kg): "
-            "not reliable; check the torque channel (dead, or in another unit) and the vehicle")
 
 
 # The RLS a supervisor was trained on: the rls_label stage's, i.e. the thesis criteria plus the
@@ -296,7 +288,7 @@ def supervised_trace(log: CheckedLog, vehicle: VehicleParams, supervisor: Checkp
             "masked_samples": int(log.masked.sum()), "rate_hz": log.rate_hz,
             "supervisor_rate_hz": settings.rate_hz, "threshold": settings.threshold}
     if seen[-1] and not plausible[-1]:
-        info["note"] = _implausible_note(float(m[-1]), vehicle)
+        info["note"] = implausible_mass_note(float(m[-1]), vehicle)
     elif seen[-1] and not tight[-1]:
         info["note"] = (f"std {s[-1]:.0f} kg is {100 * s[-1] / m[-1]:.0f} % of the estimate, above "
                         f"{100 * SUPERVISED_MAX_REL_STD:.0f} %: not reliable whatever the supervisor says")

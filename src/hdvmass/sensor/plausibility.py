@@ -30,20 +30,31 @@ import numpy as np
 
 from hdvmass.physics.vehicle import VehicleParams
 
-__all__ = ["NETWORK_EDGE_MARGIN", "SUPERVISED_MAX_REL_STD", "VEHICLE_MARGIN", "inside_network_range",
-           "vehicle_mass_plausible"]
+__all__ = ["NETWORK_EDGE_MARGIN", "SUPERVISED_MAX_REL_STD", "VEHICLE_MARGIN", "implausible_mass_note",
+           "inside_network_range", "vehicle_mass_plausible", "vehicle_mass_range"]
 
 VEHICLE_MARGIN = 0.10
 SUPERVISED_MAX_REL_STD = 0.10
 NETWORK_EDGE_MARGIN = 0.01
 
 
+def vehicle_mass_range(vehicle: VehicleParams) -> tuple[float, float]:
+    """(lo, hi) kg: the vehicle's unladen..maximum mass widened by VEHICLE_MARGIN."""
+    return (1.0 - VEHICLE_MARGIN) * vehicle.body.mass_unladen_kg, (1.0 + VEHICLE_MARGIN) * vehicle.body.mass_max_kg
+
+
 def vehicle_mass_plausible(mass_kg: np.ndarray | float, vehicle: VehicleParams) -> np.ndarray:
-    """mass within VEHICLE_MARGIN of the vehicle's unladen..maximum mass."""
-    lo = (1.0 - VEHICLE_MARGIN) * vehicle.body.mass_unladen_kg
-    hi = (1.0 + VEHICLE_MARGIN) * vehicle.body.mass_max_kg
+    """mass within vehicle_mass_range(vehicle)."""
+    lo, hi = vehicle_mass_range(vehicle)
     m = np.asarray(mass_kg, dtype=float)
     return (m >= lo) & (m <= hi)
+
+
+def implausible_mass_note(mass_kg: float, vehicle: VehicleParams) -> str:
+    """The user-facing reason an estimate outside vehicle_mass_range is not reliable."""
+    lo, hi = vehicle_mass_range(vehicle)
+    return (f"{mass_kg:.0f} kg lies outside the masses vehicle '{vehicle.name}' can have ({lo:.0f}..{hi:.0f} kg): "
+            "not reliable; check the torque channel (dead, or in another unit) and the vehicle")
 
 
 def inside_network_range(mass_kg: np.ndarray | float, lo_kg: float, hi_kg: float) -> np.ndarray:
