@@ -158,6 +158,7 @@ def test_wrong_vehicle_model_and_files(tmp_path, base_log, models, capsys):
     base_log.to_csv(semicolons, sep=";", index=False)
     cases += [
         (_estimate(log, "--method", "rls", "--max-gap-s", "inf"), "--max-gap-s inf: expected a finite number"),
+        (_estimate(log, "--method", "rls", "--model", str(models / "supervisor.pt")), "--method rls takes no checkpoint"),
         (_estimate(log, "--method", "rls", "--out", str(not_a_dir / "est.csv")), "is a file, not a directory"),
         (_estimate(log, "--method", "rls", "--out", str(log)), "is the input"),
         (_estimate(tmp_path, "--method", "rls"), "is a directory; expected a log file"),

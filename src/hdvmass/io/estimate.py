@@ -168,6 +168,10 @@ def estimate_file(log_path: str | os.PathLike[str], vehicle: str, method: str, m
         # the sensor default: the drive-force selection for the one-parameter variants, none for Vahidi
         config = RlsSensorConfig(variant=rls_variant)
     ckpt = None
+    if method == "rls" and model is not None:
+        # the plain RLS has no learned part: a checkpoint given here was meant for another method
+        raise ConfigError(f"--model {model}: --method rls takes no checkpoint; use --method supervised-rls "
+                          "(a supervisor) or --method lstm (an estimator)")
     if method != "rls":
         if model is None:
             raise ConfigError(f"--method {method} needs --model PATH (a "
