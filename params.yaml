@@ -509,7 +509,7 @@ supervisor:
     grad_clip_norm: null
     batch_size: 16
     max_epochs: 150
-    patience_epochs: 30
+    patience_epochs: null
     seed: 0
     n_threads: 1
     progress: false

@@ -1,6 +1,6 @@
 # The LSTM supervisor (thesis 4.2) and the supervised RLS (figure 4.1).
 # Thesis schedule: Adam 0.002, -1 % every 100 epochs, batch 160 (full batch), 500 epochs at 100 Hz on an
-# A100. Here: 10 Hz (anti-aliased), mini-batches of 16, Adam 0.005 and early stopping, to fit 2 CPU cores.
+# A100. Here: 10 Hz (anti-aliased), mini-batches of 16, Adam 0.005, 150 epochs, to fit 2 CPU cores.
 rate_hz: 10
 n_jobs: 2                   # variants trained side by side (processes, one torch thread each)
 net:
@@ -18,7 +18,8 @@ train:
   grad_clip_norm: null
   batch_size: 16
   max_epochs: 150
-  patience_epochs: 30
+  patience_epochs: null      # no early stopping: with Adam 0.005 on batches of 16 the validation loss is noisy,
+                            # and a patience of 30 stopped multi_mass at epoch 73 in a noisy phase (README)
   seed: 0
   n_threads: 1
   progress: false           # a line every 10 epochs instead of a bar (variants train side by side)
