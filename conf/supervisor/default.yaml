@@ -18,7 +18,7 @@ train:
   grad_clip_norm: null
   batch_size: 16
   max_epochs: 150
-  patience_epochs: null      # no early stopping: with Adam 0.005 on batches of 16 the validation loss is noisy,
+  patience_epochs: null     # no early stopping: with Adam 0.005 on batches of 16 the validation loss is noisy,
                             # and a patience of 30 stopped multi_mass at epoch 73 in a noisy phase (README)
   seed: 0
   n_threads: 1
