@@ -54,6 +54,7 @@ from hdvmass.sensor.recurrent_step import RecurrentStep  # noqa: E402
 from hdvmass.sensor.simlogs import random_pedal_logs  # noqa: E402
 from hdvmass.dataprep.derived import source_columns  # noqa: E402
 from hdvmass.sensor.streaming import LearnedStream, RlsStream, SupervisedRlsStream  # noqa: E402
+from machine import cpu_model  # noqa: E402  (benchmarks/machine.py, beside this script)
 
 # the pipeline's truck inputs (conf/config.yaml preprocess.truck.features): the slope of the speed is derived
 EST_FEATURES = ("speed_mps", "accel_from_speed_mps2", "engine_torque_nm", "engine_speed_rpm", "pedal_pct")
@@ -103,17 +104,6 @@ def _nets():
     return est_ck, sup_ck
 
 
-def _cpu_model() -> str:
-    """The CPU's model name: timings from different CPUs differ by up to 2x here, so the JSON says which."""
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()
-
-
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--hours", type=float, default=1.0, help="length of the batch log")
@@ -129,7 +119,7 @@ def main(argv: list[str] | None = None) -> int:
     df = df.drop(columns=[c for c in df.columns if c.startswith("true_")])
     est_ck, sup_ck = _nets()
     res: dict = {"machine": {"python": platform.python_version(), "torch": torch.__version__,
-                             "cpu": _cpu_model(), "cores_used": 1},
+                             "cpu": cpu_model(), "cores_used": 1},
                  "log": {"hours": args.hours, "rate_hz": 100.0, "samples": len(df), "simulate_s": round(sim_s, 2)},
                  "stream_us_per_sample": {}, "lstm_step_us": {}, "batch_s": {}}
 

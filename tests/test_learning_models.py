@@ -11,6 +11,7 @@ from hdvmass.learning.models import (
     NetConfig,
     SupervisorNet,
     build_net,
+    kernel_width,
     parameter_count_thesis,
     parameter_count_torch,
     torch_extra_bias_count,
@@ -158,3 +159,66 @@ def test_wrong_input_width_is_a_data_error():
 def test_build_net_rejects_unknown_kind():
     with pytest.raises(ConfigError, match="kind = 'classifier'"):
         build_net("classifier", SUPERVISOR_NET)
+
+
+def _plain_forward(net, x):
+    # The body's arithmetic with the configured-width modules called directly
+    # (no kernel padding): the reference the padded kernel must reproduce.
+    body = net.body
+    h, _ = body.layer1(x)
+    h = body.dropout1(body.norm1(h))
+    if body.upper is not None:
+        h, _ = body.upper(h)
+    return net.head(h[:, -1, :]).squeeze(-1)
+
+
+@pytest.mark.parametrize(
+    "config",
+    [
+        NetConfig(cell="lstm", hidden_units=15, n_inputs=7),
+        NetConfig(cell="lstm", hidden_units=10, n_layers=3, n_inputs=4),
+        NetConfig(cell="lstm", hidden_units=5, n_layers=1, n_inputs=3, layer_norm=False),
+    ],
+)
+def test_padded_kernel_gives_the_configured_network(config):
+    # A 15-cell LSTM runs in a 16-cell kernel: same outputs, same gradients
+    # on the configured parameters, state dict of the configured shape.
+    torch.manual_seed(3)
+    net = EstimatorNet(config).eval()
+    assert net.body._kernels and net.body._kernels[0].hidden_size == kernel_width("lstm", config.hidden_units)
+    x = torch.randn(6, 40, config.n_inputs)
+    y, y_ref = net(x), _plain_forward(net, x)
+    torch.testing.assert_close(y, y_ref, rtol=1e-5, atol=1e-6)
+    grads = torch.autograd.grad(net(x).square().sum(), list(net.parameters()))
+    grads_ref = torch.autograd.grad(_plain_forward(net, x).square().sum(), list(net.parameters()))
+    for g, g_ref in zip(grads, grads_ref):
+        torch.testing.assert_close(g, g_ref, rtol=1e-4, atol=1e-6)
+    assert {k: tuple(v.shape) for k, v in net.state_dict().items()} == {
+        k: tuple(v.shape) for k, v in EstimatorNet(config).state_dict().items()
+    }
+    assert parameter_count_torch(net) == parameter_count_thesis(config) + torch_extra_bias_count(config)
+
+
+def test_padded_kernel_trains_the_configured_parameters():
+    # One optimiser step through the padded kernel moves the real weights;
+    # a second network stepped through the plain modules lands on the same.
+    config = NetConfig(cell="lstm", hidden_units=12, n_inputs=5, dropout=0.0)
+    torch.manual_seed(4)
+    net = EstimatorNet(config)
+    ref = EstimatorNet(config)
+    ref.load_state_dict(net.state_dict())
+    x, y = torch.randn(8, 30, 5), torch.randn(8)
+    for model, forward in ((net, net), (ref, lambda v: _plain_forward(ref, v))):
+        opt = torch.optim.SGD(model.parameters(), lr=0.1)
+        ((forward(x) - y) ** 2).mean().backward()
+        opt.step()
+    for (name, a), b in zip(net.state_dict().items(), ref.state_dict().values()):
+        torch.testing.assert_close(a, b, rtol=1e-5, atol=1e-6, msg=name)
+    assert not torch.equal(net.state_dict()["body.layer1.weight_hh_l0"], EstimatorNet(config).state_dict()["body.layer1.weight_hh_l0"])
+
+
+@pytest.mark.parametrize(("cell", "n", "width"), [("lstm", 5, 8), ("lstm", 8, 8), ("lstm", 9, 16), ("lstm", 15, 16),
+                                                  ("lstm", 16, 16), ("lstm", 20, 20), ("gru", 15, 15)])
+def test_kernel_width_rule(cell, n, width):
+    assert kernel_width(cell, n) == width
+    assert bool(EstimatorNet(NetConfig(cell=cell, hidden_units=n)).body._kernels) == (width != n)

@@ -24,7 +24,9 @@ from dataclasses import asdict, dataclass, fields
 from typing import Any
 
 import torch
+import torch.nn.functional as F
 from torch import nn
+from torch.func import functional_call
 
 from hdvmass.errors import ConfigError, DataError
 
@@ -37,6 +39,7 @@ __all__ = [
     "SUPERVISOR_NET",
     "SupervisorNet",
     "build_net",
+    "kernel_width",
     "parameter_count_thesis",
     "parameter_count_torch",
     "torch_extra_bias_count",
@@ -145,6 +148,51 @@ def _init_recurrent(module: nn.Module, cell: str, n_hidden: int) -> None:
                 p.data[n_hidden : 2 * n_hidden] = 1.0
 
 
+def kernel_width(cell: str, n_hidden: int) -> int:
+    """Hidden width the recurrent kernel runs at for ``n_hidden`` cells.
+
+    PyTorch runs ``nn.LSTM`` on the CPU through oneDNN, whose kernel is
+    fastest at 8 and 16 cells (benchmarks/bench_lstm_width.py: forward +
+    backward of a 64 x 200-step batch, one thread, AMD EPYC: 18.2 ms at 15
+    cells, 12.8 at 12, 9.0 at 16, 4.9 at 8). An LSTM below 16 cells therefore
+    runs at the next of 8 or 16 cells with the extra cells held at exactly
+    zero (see :func:`_padded_parameters`), which changes no output. Above 16
+    no width was consistently faster than its neighbours (12.7 ms at 18, 12.1
+    at 24), and the GRU (32-42 ms at every width) has no such path: both run
+    as configured.
+    """
+    if cell != "lstm" or n_hidden >= 16:
+        return n_hidden
+    return 8 if n_hidden <= 8 else 16
+
+
+def _padded_parameters(module: nn.Module, n_gates: int, width: int) -> dict[str, torch.Tensor]:
+    """``module``'s weights embedded in a recurrent layer of ``width`` cells.
+
+    Each gate block gets ``width - n`` extra rows of zeros (and W_hh, and the
+    input weights of stacked layers above the first, extra zero columns). An
+    extra LSTM cell then has gates i = f = o = sigmoid(0) and candidate
+    g = tanh(0) = 0, so from c_0 = 0 its state stays c = f c + i g = 0 and its
+    output h = o tanh(c) = 0 exactly (thesis eq. 2.12-2.16): the real cells
+    see the same sums as without it, and the gradients of the extra entries
+    are exactly zero. The padding is differentiable, so the gradients land on
+    ``module``'s own parameters and the checkpoint keeps the configured shape.
+    """
+    n = module.hidden_size
+    extra = width - n
+    out: dict[str, torch.Tensor] = {}
+    for name, p in module.named_parameters():
+        layer = int(name.rsplit("_l", 1)[1])
+        if name.startswith("weight_hh"):
+            q = F.pad(p.reshape(n_gates, n, n), (0, extra, 0, extra))
+        elif name.startswith("weight_ih"):
+            q = F.pad(p.reshape(n_gates, n, p.shape[1]), (0, extra if layer > 0 else 0, 0, extra))
+        else:
+            q = F.pad(p.reshape(n_gates, n), (0, extra))
+        out[name] = q.reshape(n_gates * width, *q.shape[2:])
+    return out
+
+
 class _RecurrentBody(nn.Module):
     """Layer 1 -> [layer norm] -> dropout -> layers 2..L, sequence output."""
 
@@ -166,16 +214,37 @@ class _RecurrentBody(nn.Module):
         _init_recurrent(self.layer1, config.cell, n)
         if self.upper is not None:
             _init_recurrent(self.upper, config.cell, n)
+        # Wider kernels for speed (kernel_width); a tuple so that they are not
+        # registered as submodules: their own parameters are never used, the
+        # padded ones replace them in every call, and the state dict keeps
+        # the configured shapes.
+        width = kernel_width(config.cell, n)
+        self._kernels: tuple[nn.Module, ...] = ()
+        if width != n:
+            kernels = [_recurrent(config.cell, config.n_inputs, width, 1, 0.0)]
+            if self.upper is not None:
+                kernels.append(_recurrent(config.cell, n, width, config.n_layers - 1, config.dropout))
+            self._kernels = tuple(kernels)
+            for k in self._kernels:
+                k.requires_grad_(False)
+
+    def _run(self, index: int, module: nn.Module, x: torch.Tensor) -> torch.Tensor:
+        if not self._kernels:
+            return module(x)[0]
+        kernel = self._kernels[index]
+        kernel.train(self.training)
+        params = _padded_parameters(module, GATES_PER_CELL[self.config.cell], kernel.hidden_size)
+        return functional_call(kernel, params, (x,))[0][..., : self.config.hidden_units]
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         if x.dim() != 3 or x.shape[-1] != self.config.n_inputs:
             raise DataError(
                 f"network input: expected of shape (batch, n_steps, {self.config.n_inputs}), got {tuple(x.shape)}"
             )
-        h, _ = self.layer1(x)
+        h = self._run(0, self.layer1, x)
         h = self.dropout1(self.norm1(h))
         if self.upper is not None:
-            h, _ = self.upper(h)
+            h = self._run(1, self.upper, h)
         return h  # (batch, n_steps, n)
 
 
