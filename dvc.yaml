@@ -96,6 +96,7 @@ stages:
       - src/hdvmass/io/__init__.py
       - src/hdvmass/io/parquet.py
       - src/hdvmass/io/preprocess.py
+      - src/hdvmass/io/json_safe.py
       - src/hdvmass/io/tracking.py
       - src/hdvmass/io/train_supervisor.py
       - src/hdvmass/learning/__init__.py
@@ -182,6 +183,7 @@ stages:
       - src/hdvmass/io/__init__.py
       - src/hdvmass/io/atomic.py
       - src/hdvmass/io/evaluate.py
+      - src/hdvmass/io/json_safe.py
       - src/hdvmass/io/parquet.py
       - src/hdvmass/io/preprocess.py
       - src/hdvmass/io/tracking.py

@@ -94,6 +94,18 @@ def test_metrics_have_the_keys_and_ranges(smoke_repo):
         assert (smoke_repo / "reports" / "figures" / f"{name}.png").stat().st_size > 10_000
 
 
+def _refuse_constant(token):
+    raise ValueError(f"{token} is not JSON")
+
+
+def test_every_report_is_strict_json(smoke_repo):
+    # NaN / Infinity are bare tokens that strict readers (jq, DVC's metrics diff) refuse
+    reports = sorted((smoke_repo / "reports").glob("*.json"))
+    assert {"metrics.json", "train_supervisor.json", "train_estimator.json"} <= {p.name for p in reports}
+    for path in reports:
+        json.loads(path.read_text(), parse_constant=_refuse_constant)
+
+
 def test_plots_section_files_exist(smoke_repo):
     spec = yaml.safe_load((smoke_repo / "dvc.yaml").read_text())
     for entry in spec["plots"]:

@@ -55,7 +55,9 @@ def test_stage_writes_metrics_models_and_figures(trained):
     for variant, r in stored.items():
         for key in ("accuracy", "precision", "recall"):
             v = r["test"][key]
-            assert v != v or 0.0 <= v <= 1.0  # NaN only where undefined (no positive prediction)
+            # null (not NaN, which is not JSON) only where undefined: no positive prediction
+            # (precision) or no positive label (recall) in the small test data
+            assert (v is None and key != "accuracy") or 0.0 <= v <= 1.0
         assert 0.0 <= r["wltc_12t"]["reliable_share"] <= 1.0
         assert r["params_torch"] - r["params_thesis"] == 2 * 4 * 8  # b_hh of two 8-cell LSTM layers
         for fig in ("training", "test_windows", "wltc"):

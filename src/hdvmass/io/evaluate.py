@@ -29,6 +29,7 @@ from tqdm import tqdm
 
 from hdvmass.errors import DataError
 from hdvmass.io.atomic import atomic_save
+from hdvmass.io.json_safe import finite_or_none
 from hdvmass.io.parquet import read_dataset, read_metadata
 
 __all__ = ["evaluate_all"]
@@ -352,15 +353,6 @@ def headline_metrics(supervisors: Mapping[str, Any], estimators: Mapping[str, An
     }
 
 
-def _finite_or_none(value: Any) -> Any:
-    """NaN is not JSON: a metric that could not be measured is written as null."""
-    if isinstance(value, dict):
-        return {k: _finite_or_none(v) for k, v in value.items()}
-    if isinstance(value, float) and not np.isfinite(value):
-        return None
-    return value
-
-
 def evaluate_all(params: Mapping[str, Any], labelled_dir: Path, raw_dir: Path, prepared_dir: Path,
                  supervisor_dir: Path, estimator_dir: Path, reports_dir: Path) -> dict[str, Any]:
     """Run every evaluation; write metrics.json, plots/, figures/, thesis_comparison.md under ``reports_dir``."""
@@ -374,8 +366,8 @@ def evaluate_all(params: Mapping[str, Any], labelled_dir: Path, raw_dir: Path, p
     figures_dir.mkdir(parents=True, exist_ok=True)
     supervisors = evaluate_supervisors(params, labelled_dir, raw_dir, supervisor_dir, figures_dir, plots_dir)
     estimators = evaluate_estimators(estimator_dir, prepared_dir, figures_dir, plots_dir, raw_dir)
-    metrics = _finite_or_none(headline_metrics(supervisors, estimators))
-    details = _finite_or_none({"supervisors": supervisors, "estimators": estimators,
+    metrics = finite_or_none(headline_metrics(supervisors, estimators))
+    details = finite_or_none({"supervisors": supervisors, "estimators": estimators,
                                "profile": params.get("profile"), "wall_s": time.perf_counter() - t0})
     for name, content in (("metrics.json", json.dumps(metrics, indent=1) + "\n"),
                           ("evaluate_details.json", json.dumps(details, indent=1) + "\n"),

@@ -23,6 +23,7 @@ from hdvmass.estimation.labelling import estimate_mass_and_regressors, excitatio
 from hdvmass.estimation.regressors import REQUIRED
 from hdvmass.estimation.supervised import supervised_estimate
 from hdvmass.io import tracking
+from hdvmass.io.json_safe import finite_or_none
 from hdvmass.io.parquet import read_dataset, scenario_table
 from hdvmass.io.preprocess import criteria_from_params
 from hdvmass.learning.checkpoint import load_checkpoint, save_checkpoint
@@ -86,7 +87,8 @@ def train_all(params: dict[str, Any], labelled_dir: Path, raw_dir: Path, models_
             done = list(pool.map(_train_variant, jobs))
     results = dict(done)
     metrics_path.parent.mkdir(parents=True, exist_ok=True)
-    metrics_path.write_text(json.dumps(results, indent=2, default=float) + "\n")
+    # precision is NaN where nothing was flagged: null in the JSON (as evaluate_details.json)
+    metrics_path.write_text(json.dumps(finite_or_none(results), indent=2, default=float) + "\n")
     return results
 
 
