@@ -368,7 +368,7 @@ def evaluate_all(params: Mapping[str, Any], labelled_dir: Path, raw_dir: Path, p
     estimators = evaluate_estimators(estimator_dir, prepared_dir, figures_dir, plots_dir, raw_dir)
     metrics = finite_or_none(headline_metrics(supervisors, estimators))
     details = finite_or_none({"supervisors": supervisors, "estimators": estimators,
-                               "profile": params.get("profile"), "wall_s": time.perf_counter() - t0})
+                              "profile": params.get("profile"), "wall_s": time.perf_counter() - t0})
     for name, content in (("metrics.json", json.dumps(metrics, indent=1) + "\n"),
                           ("evaluate_details.json", json.dumps(details, indent=1) + "\n"),
                           ("thesis_comparison.md", comparison_markdown(metrics, str(params.get("profile"))))):
