@@ -51,24 +51,13 @@ def train_one(job: tuple[str, int, str, int, str, str]) -> dict:
     variant, seed, config_text, epochs, params_path, labelled = job
     import torch
 
-    from hdvmass.io.train_supervisor import choose_threshold, scores
-
     from hdvmass.config import load_params
-    from hdvmass.io.parquet import read_dataset
+    from hdvmass.io.train_supervisor import choose_threshold, scores, variant_data
     from hdvmass.learning.models import NetConfig
-    from hdvmass.learning.supervisor_data import normaliser_from_stats, supervisor_arrays
     from hdvmass.learning.train import TrainConfig, predict, train_supervisor
 
     sp = load_params(Path(params_path))["supervisor"]
-    vcfg = sp["variants"][variant]
-    inputs = list(vcfg["inputs"])
-    table, meta = read_dataset(Path(labelled) / f"{vcfg['train_dataset']}.parquet")
-    norm = normaliser_from_stats(meta["normalisation"], inputs)
-    arr = supervisor_arrays(table, inputs, float(meta["sample_rate_hz"]), float(sp["rate_hz"]),
-                            str(vcfg.get("label", "label")))
-    split = arr.windows["split"].to_numpy()
-    xs = {s: norm.transform(arr.x[split == s]) for s in ("train", "val", "test")}
-    ys = {s: arr.y[split == s] for s in ("train", "val", "test")}
+    inputs, _, _, _, _, xs, ys = variant_data(sp, variant, Path(labelled))  # the stage's data preparation
     net = NetConfig.from_dict({**sp["net"], "n_inputs": len(inputs)})
     overrides = parse_config(config_text)
     cfg = TrainConfig.from_dict({**sp["train"], "max_epochs": epochs, **overrides, "seed": seed, "progress": False})

@@ -92,6 +92,29 @@ def train_all(params: dict[str, Any], labelled_dir: Path, raw_dir: Path, models_
     return results
 
 
+def variant_data(sp: dict[str, Any], variant: str, labelled_dir: Path) -> tuple:
+    """A variant's training data: (inputs, label, meta, norm, arr, xs, ys).
+
+    ``sp``: the ``supervisor`` block; ``meta``: the labelled dataset's
+    metadata; ``norm``: its min-max normaliser of ``inputs``; ``arr``: the
+    windows at ``sp["rate_hz"]``; ``xs`` / ``ys``: normalised inputs and
+    labels per split ("train", "val", "test").
+    """
+    vcfg = sp["variants"][variant]
+    inputs = list(vcfg["inputs"])
+    label = str(vcfg.get("label", "label"))  # label_gain_free: excitation, without the torque's gain error
+    table, meta = read_dataset(labelled_dir / f"{vcfg['train_dataset']}.parquet")
+    norm = normaliser_from_stats(meta["normalisation"], inputs)
+    arr = supervisor_arrays(table, inputs, float(meta["sample_rate_hz"]), float(sp["rate_hz"]), label)
+    split = arr.windows["split"].to_numpy()
+    empty = [s for s in ("train", "val", "test") if not (split == s).any()]
+    if empty:
+        raise ConfigError(f"{vcfg['train_dataset']}: no {empty} windows; lengthen the runs or change rls.split")
+    xs = {s: norm.transform(arr.x[split == s]) for s in ("train", "val", "test")}
+    ys = {s: arr.y[split == s] for s in ("train", "val", "test")}
+    return inputs, label, meta, norm, arr, xs, ys
+
+
 def _train_variant(job: tuple) -> tuple[str, dict[str, Any]]:
     """One supervisor variant: train, threshold, test, unseen masses, WLTC, checkpoint, figures."""
     params, variant, labelled_dir, models_dir, figures_dir, wltc = job
@@ -101,18 +124,8 @@ def _train_variant(job: tuple) -> tuple[str, dict[str, Any]]:
     net_cfg = NetConfig.from_dict(dict(sp["net"]))
     rate = float(sp["rate_hz"])
     unseen_table, unseen_meta = read_dataset(labelled_dir / f"{sp['unseen_dataset']}.parquet")
-    inputs = list(vcfg["inputs"])
-    label = str(vcfg.get("label", "label"))  # label_gain_free: excitation, without the torque's gain error
-    table, meta = read_dataset(labelled_dir / f"{vcfg['train_dataset']}.parquet")
-    rate_in = float(meta["sample_rate_hz"])
-    norm = normaliser_from_stats(meta["normalisation"], inputs)
-    arr = supervisor_arrays(table, inputs, rate_in, rate, label)
+    inputs, label, meta, norm, arr, xs, ys = variant_data(sp, variant, labelled_dir)
     split = arr.windows["split"].to_numpy()
-    empty = [s for s in ("train", "val", "test") if not (split == s).any()]
-    if empty:
-        raise ConfigError(f"{vcfg['train_dataset']}: no {empty} windows; lengthen the runs or change rls.split")
-    xs = {s: norm.transform(arr.x[split == s]) for s in ("train", "val", "test")}
-    ys = {s: arr.y[split == s] for s in ("train", "val", "test")}
     net = NetConfig.from_dict({**net_cfg.to_dict(), "n_inputs": len(inputs)})
     train_cfg = TrainConfig.from_dict(dict(sp["train"]))
     run_params = {"variant": variant, "inputs": inputs, "train_dataset": vcfg["train_dataset"], "label": label,
