@@ -515,6 +515,7 @@ supervisor:
     progress: false
   target_precision: 0.97
   start_mass_kg: 9500
+  average_reliable_s: 60
   unseen_dataset: supervisor_unseen
   wltc_dataset: truck_test
   variants:

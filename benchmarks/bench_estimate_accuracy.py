@@ -29,7 +29,10 @@ Log sets:
   calibrated on (``train_estimator.calibration``), with other seeds.
 
 RLS methods run on random_pedal and wltc (``rls-vahidi``: the RLS with
-``--rls-variant vahidi``), the LSTM on ramps, random_ramps and wltc.
+``--rls-variant vahidi``; ``supervised-rls`` with the average over reliable
+time its checkpoint carries, ``supervised-rls-latest`` with ``--average-s 0``,
+the latest reliable RLS estimate of thesis figure 4.1), the LSTM on ramps,
+random_ramps and wltc.
 
     python benchmarks/bench_estimate_accuracy.py --models models
     python benchmarks/bench_estimate_accuracy.py --supervisor models/supervisor/supervisor.pt \
@@ -62,9 +65,12 @@ from hdvmass.physics.effects import Effects  # noqa: E402
 from hdvmass.physics.vehicle import VehicleParams  # noqa: E402
 from hdvmass.sensor.simlogs import ramp_logs, random_pedal_logs, random_ramp_logs, wltc_logs  # noqa: E402
 
-TARGET_PCT = {"rls": 3.0, "rls-vahidi": 3.0, "supervised-rls": 3.0, "lstm": 5.0}
-# a report key: the CLI's --method, and --rls-variant where it is not the default
-CLI_METHOD = {"rls-vahidi": ["--method", "rls", "--rls-variant", "vahidi"]}
+TARGET_PCT = {"rls": 3.0, "rls-vahidi": 3.0, "supervised-rls": 3.0, "supervised-rls-latest": 3.0, "lstm": 5.0}
+# a report key: the CLI's --method, and --rls-variant / --average-s where they are not the default
+# (supervised-rls: the average over reliable time the supervisor checkpoint carries; -latest: figure 4.1's
+# update, the latest reliable RLS estimate)
+CLI_METHOD = {"rls-vahidi": ["--method", "rls", "--rls-variant", "vahidi"],
+              "supervised-rls-latest": ["--method", "supervised-rls", "--average-s", "0"]}
 
 
 def _shown(path: Path | None) -> str | None:
@@ -212,6 +218,11 @@ def main(argv: list[str] | None = None) -> int:
                 "random_pedal_exact_torque": run_method("supervised-rls", exact_logs, tmp_path, supervisor,
                                                         vehicle=str(exact_vehicle)),
                 "wltc": run_method("supervised-rls", wltc, tmp_path, supervisor)}
+            res["supervised-rls-latest"] = {
+                "random_pedal": run_method("supervised-rls-latest", pedal_logs, tmp_path, supervisor),
+                "random_pedal_exact_torque": run_method("supervised-rls-latest", exact_logs, tmp_path, supervisor,
+                                                        vehicle=str(exact_vehicle)),
+                "wltc": run_method("supervised-rls-latest", wltc, tmp_path, supervisor)}
         if estimator is not None:
             ck = torch.load(estimator, map_location="cpu", weights_only=True)
             lo, hi = ck["label_normaliser"]["x_min"][0], ck["label_normaliser"]["x_max"][0]

@@ -78,6 +78,28 @@ def test_learned_and_supervised_methods_run(tmp_path, base_log, models, capsys):
     assert "needs --model" in capsys.readouterr().err
 
 
+def test_supervised_average_window_from_the_command_line(tmp_path, base_log, models, capsys):
+    log = tmp_path / "log.parquet"
+    base_log.to_parquet(log)
+    ckpt = torch.load(models / "supervisor.pt", weights_only=True)
+    ckpt["extra"]["threshold"] = 0.0  # always "reliable": the estimate moves with every used RLS sample
+    always = tmp_path / "supervisor_always.pt"
+    torch.save(ckpt, always)
+    tables = {}
+    for avg in ("0", "20"):
+        out = tmp_path / f"avg{avg}.csv"
+        argv = _estimate(log, "--method", "supervised-rls", "--model", str(always), "--average-s", avg, "--out", str(out))
+        assert main(argv) == 0
+        tables[avg] = pd.read_csv(out)["mass_kg"].to_numpy()
+    # the 20 s mean moves less from sample to sample than the estimate it averages
+    assert np.abs(np.diff(tables["20"])).sum() < 0.5 * np.abs(np.diff(tables["0"])).sum()
+    capsys.readouterr()
+    assert main(_estimate(log, "--method", "rls", "--average-s", "20")) == 2
+    assert "only --method supervised-rls averages" in capsys.readouterr().err
+    assert main(_estimate(log, "--method", "supervised-rls", "--model", str(always), "--average-s", "-3")) == 2
+    assert "--average-s -3.0: expected a finite number of seconds >= 0" in capsys.readouterr().err
+
+
 def _mutations(df: pd.DataFrame) -> dict[str, tuple[pd.DataFrame, str]]:
     nan_run = df.copy()
     nan_run.loc[100:160, "engine_torque_nm"] = np.nan

@@ -38,7 +38,8 @@ def test_every_thesis_value_names_a_metric_the_stage_writes():
                         "supervised_final_abs_pct_err": 1.0, "rls_final_abs_pct_err": 2.0,
                         "rls_mean_abs_pct_err": 4.0, "torque_gain_error_pct": -2.5,
                         "supervised_max_abs_pct_err_reliable_vs_torque_implied": 0.5,
-                        "supervised_p95_abs_pct_err_reliable": 2.0, "supervised_share_within_3pct_reliable": 0.99}}
+                        "supervised_p95_abs_pct_err_reliable": 2.0, "supervised_share_within_3pct_reliable": 0.99,
+                        "rls_max_abs_pct_err_reliable": 4.0, "average_reliable_s": 60.0}}
     est = {f"N{i}": {"t1_t4_max_abs_pct_err": 1.0, "t1_t4_mean_abs_pct_err": 1.0, "t5_t6_mean_abs_pct_err": 1.0,
                      "t1_t4_torque_gain_floor_max_pct": 2.0, "t1_t4_max_abs_pct_err_vs_torque_implied": 0.5,
                      "parameter_count_thesis": 3569, "segments": {"T1": {}}} for i in range(1, 5)}
@@ -69,7 +70,8 @@ def test_wltc_metrics_give_the_spread_over_the_reliable_samples():
 
     m = 12000.0
     err_pct = np.array([0.0, 1.0, 2.0, 4.0, 10.0])
-    trace = {"m_rls": m * (1 + err_pct / 100), "mass_kg": m,
+    # the figures are the supervised estimate's (what a user reads), not the RLS's beneath it
+    trace = {"m_sup": m * (1 + err_pct / 100), "m_rls": np.full(5, 2 * m), "mass_kg": m,
              "reliable": np.array([True, True, True, True, False])}
     out = _wltc_gain_metrics(trace, 0.02)
     assert out["torque_gain_error_pct"] == pytest.approx(2.0)

@@ -245,6 +245,33 @@ def test_supervised_stream_follows_or_holds(truck, log_9t, min_net_force_n):
     assert np.all(b.mass_kg == start) and not b.reliable.any()
     b_always = supervised_trace(log, truck, sup, SupervisorSettings(10.0, 0.0), cfg)
     np.testing.assert_allclose(b_always.mass_kg, always[:, 0], rtol=1e-9)
+    # averaged over 2 s of reliable time: the mean of the last 200 RLS estimates it used, in both paths
+    avg = SupervisorSettings(10.0, 0.0, average_s=2.0)
+    s_avg = run_stream(SupervisedRlsStream(truck, log.rate_hz, sup, avg, cfg), rows)
+    b_avg = supervised_trace(log, truck, sup, avg, cfg)
+    np.testing.assert_allclose(b_avg.mass_kg, s_avg[:, 0], rtol=1e-9)
+    np.testing.assert_allclose(b_avg.mass_std_kg, s_avg[:, 1], rtol=1e-9)
+    n = int(2.0 * log.rate_hz)
+    used_m = rls_out[used, 0]
+    expect = np.array([used_m[max(0, i + 1 - n): i + 1].mean() for i in range(used_m.size)])
+    np.testing.assert_allclose(s_avg[used, 0], expect, rtol=1e-9)
+    assert np.abs(s_avg[used, 0] - rls_out[used, 0]).max() > 1.0  # it does average
+
+
+def test_supervisor_settings_check_the_average_window():
+    with pytest.raises(ConfigError, match=r"average_s = -1.0: expected a number of seconds >= 0"):
+        SupervisorSettings(10.0, 0.5, average_s=-1.0)
+    feats = ("speed_mps", "engine_speed_rpm", "engine_torque_nm", "accel_mps2", "mass_hat_kg")
+    net = SupervisorNet(NetConfig(cell="lstm", hidden_units=4, n_layers=2, dropout=0.2, n_inputs=5)).eval()
+    extra = {"rate_hz": 10.0, "threshold": 0.4, "average_reliable_s": 60.0}
+    ckpt = Checkpoint(net, "supervisor", "truck", feats, None, None, extra)
+    assert SupervisorSettings.from_checkpoint(ckpt).average_s == 60.0  # the stage's, stored with the network
+    assert SupervisorSettings.from_checkpoint(ckpt, average_s=0.0).average_s == 0.0
+    old = Checkpoint(net, "supervisor", "truck", feats, None, None, {"rate_hz": 10.0, "threshold": 0.4})
+    assert SupervisorSettings.from_checkpoint(old).average_s == 0.0
+    bad = Checkpoint(net, "supervisor", "truck", feats, None, None, {**extra, "average_reliable_s": "60"})
+    with pytest.raises(DataError, match="average_reliable_s = '60'"):
+        SupervisorSettings.from_checkpoint(bad)
 
 
 def test_estimate_is_a_named_triple():

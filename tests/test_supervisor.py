@@ -21,6 +21,40 @@ def test_supervised_estimate_updates_only_when_reliable():
     np.testing.assert_array_equal(supervised_estimate(m, np.ones_like(ok), 8000.0), m)
 
 
+def test_averaged_update_is_the_mean_of_the_last_reliable_estimates():
+    rng = np.random.default_rng(3)
+    m = 9000 + 500 * rng.standard_normal((3, 400))
+    ok = rng.random((3, 400)) < 0.3
+    ok[2] = False
+    for w in (2, 7, 50):
+        out = supervised_estimate(m, ok, 8000.0, average_samples=w)
+        for row in range(3):
+            for t in range(400):
+                seen = m[row, : t + 1][ok[row, : t + 1]]
+                expect = seen[-w:].mean() if seen.size else 8000.0
+                assert out[row, t] == pytest.approx(expect, rel=1e-12)
+    # one sample is the thesis's update, bit for bit; a window longer than the log is the running mean
+    np.testing.assert_array_equal(supervised_estimate(m, ok, 8000.0, 1), supervised_estimate(m, ok, 8000.0))
+    full = supervised_estimate(m[:1], np.ones((1, 400), bool), 0.0, 10_000)
+    np.testing.assert_allclose(full[0], np.cumsum(m[0]) / np.arange(1, 401), rtol=1e-12)
+
+
+@pytest.mark.parametrize("bad", [0, -1, 2.5, True])
+def test_averaged_update_refuses_a_bad_window(bad):
+    with pytest.raises(ValueError, match="average_samples"):
+        supervised_estimate(np.ones((1, 3)), np.ones((1, 3), bool), 1.0, bad)
+
+
+def test_average_window_config_is_checked():
+    from hdvmass.errors import ConfigError
+    from hdvmass.io.train_supervisor import average_reliable_s
+
+    assert average_reliable_s({"average_reliable_s": 60}) == 60.0
+    for bad in (-1.0, float("nan"), "60", None, True):
+        with pytest.raises(ConfigError, match=r"supervisor.average_reliable_s = .* expected seconds >= 0"):
+            average_reliable_s({"average_reliable_s": bad})
+
+
 def test_threshold_reaches_the_target_precision():
     rng = np.random.default_rng(0)
     y = rng.uniform(size=20000) < 0.6

@@ -25,6 +25,8 @@ train:
   progress: false           # a line every 10 epochs instead of a bar (variants train side by side)
 target_precision: 0.97      # the decision threshold is the lowest reaching this on validation
 start_mass_kg: 9500         # supervised estimate before the first reliable sample
+average_reliable_s: 60      # supervised estimate = mean RLS mass over the last 60 s of reliable samples (half the
+                            # RLS window); 0: the latest reliable RLS estimate, thesis figure 4.1 (README)
 unseen_dataset: supervisor_unseen
 wltc_dataset: truck_test
 variants:

@@ -143,8 +143,12 @@ def write_trace(path: str | os.PathLike[str], table: pd.DataFrame) -> Path:
 
 def estimate_file(log_path: str | os.PathLike[str], vehicle: str, method: str, model: str | None = None,
                   out: str | os.PathLike[str] | None = None, rls_variant: str = "sliding_window",
-                  max_gap_s: float = 0.2):
-    """The virtual sensor over one log file; returns the :class:`~hdvmass.sensor.batch.EstimateTrace`."""
+                  max_gap_s: float = 0.2, average_s: float | None = None):
+    """The virtual sensor over one log file; returns the :class:`~hdvmass.sensor.batch.EstimateTrace`.
+
+    ``average_s`` (supervised RLS only): seconds of reliable time the estimate averages the RLS over;
+    None: the value the supervisor checkpoint carries (the stage's ``supervisor.average_reliable_s``).
+    """
     from hdvmass.sensor import batch
     from hdvmass.sensor.config import RlsSensorConfig
     from hdvmass.sensor.log_check import check_log
@@ -154,6 +158,11 @@ def estimate_file(log_path: str | os.PathLike[str], vehicle: str, method: str, m
     out_path = Path(out) if out is not None else None
     if not (isinstance(max_gap_s, (int, float)) and math.isfinite(max_gap_s) and max_gap_s >= 0):
         raise ConfigError(f"--max-gap-s {max_gap_s}: expected a finite number of seconds >= 0")
+    if average_s is not None:
+        if method != "supervised-rls":
+            raise ConfigError(f"--average-s {average_s:g}: only --method supervised-rls averages its RLS estimate")
+        if not (math.isfinite(average_s) and average_s >= 0):
+            raise ConfigError(f"--average-s {average_s}: expected a finite number of seconds >= 0")
     # before any work: a bad --out must not cost the estimate, nor overwrite the log
     _check_out(out_path, keep=Path(log_path))
     veh = load_vehicle(vehicle)
@@ -197,7 +206,8 @@ def estimate_file(log_path: str | os.PathLike[str], vehicle: str, method: str, m
         if ckpt is None:
             trace = batch.rls_trace(log, veh, config)
         else:
-            trace = batch.supervised_trace(log, veh, ckpt, batch.SupervisorSettings.from_checkpoint(ckpt), config)
+            settings = batch.SupervisorSettings.from_checkpoint(ckpt, average_s=average_s)
+            trace = batch.supervised_trace(log, veh, ckpt, settings, config)
     if out_path is not None:
         write_trace(out_path, trace.table())
     return trace
@@ -254,6 +264,9 @@ def add_sensor_commands(sub: argparse._SubParsersAction) -> None:
     es.add_argument("--rls-variant", default="sliding_window",
                     choices=("sliding_window", "constant_forgetting", "exponential_resetting", "vahidi"))
     es.add_argument("--max-gap-s", type=float, default=0.2, help="NaN runs up to this long are masked, longer refused")
+    es.add_argument("--average-s", type=float, default=None,
+                    help="supervised-rls: average the RLS over this many seconds of reliable time "
+                         "(default: the supervisor checkpoint's; 0: the latest reliable estimate, thesis figure 4.1)")
     es.add_argument("--json", action="store_true", help="print the summary as JSON")
     ox = sub.add_parser("export-onnx", help="export a checkpoint's one-step function as ONNX")
     ox.add_argument("model", type=Path)
@@ -265,7 +278,7 @@ def run_sensor_command(args: argparse.Namespace) -> int:
     try:
         if args.command == "estimate":
             trace = estimate_file(args.log, args.vehicle, args.method, args.model, args.out, args.rls_variant,
-                                  args.max_gap_s)
+                                  args.max_gap_s, args.average_s)
             summary = trace.summary()
             print(json.dumps(summary, indent=1) if args.json else format_summary(summary))
             if args.out is not None:

@@ -78,11 +78,11 @@ def _wltc_gain_metrics(trace: Mapping[str, Any], gain: float) -> dict[str, float
     from hdvmass.learning.metrics import abs_pct_error
 
     reliable = np.asarray(trace["reliable"], dtype=bool)
-    m_rls = np.asarray(trace["m_rls"], dtype=np.float64)
-    m_true = np.full(m_rls.shape, float(trace["mass_kg"]))
-    e = torque_implied_abs_pct_error(m_true, m_rls, np.full(m_rls.shape, gain))
+    m_sup = np.asarray(trace["m_sup"], dtype=np.float64)  # the supervised estimate (what a user reads)
+    m_true = np.full(m_sup.shape, float(trace["mass_kg"]))
+    e = torque_implied_abs_pct_error(m_true, m_sup, np.full(m_sup.shape, gain))
     # the max over the reliable samples is one sample; the spread over them says how typical it is
-    err = abs_pct_error(m_true, m_rls)
+    err = abs_pct_error(m_true, m_sup)
     some = bool(reliable.any())
     return {
         "torque_gain_error_pct": gain * 100.0,
@@ -344,6 +344,9 @@ def headline_metrics(supervisors: Mapping[str, Any], estimators: Mapping[str, An
             "wltc_12t_p95_abs_pct_err_reliable": w["supervised_p95_abs_pct_err_reliable"],
             "wltc_12t_share_within_3pct_reliable": w["supervised_share_within_3pct_reliable"],
             "wltc_12t_max_abs_pct_err_reliable_vs_torque_implied": w["supervised_max_abs_pct_err_reliable_vs_torque_implied"],
+            # figure 4.1's update, the latest RLS estimate (supervisor.average_reliable_s = 0), on the same flags
+            "wltc_12t_rls_max_abs_pct_err_reliable": w["rls_max_abs_pct_err_reliable"],
+            "average_reliable_s": w["average_reliable_s"],
         },
         "rls": {
             "wltc_12t_final_abs_pct_err": w["rls_final_abs_pct_err"],

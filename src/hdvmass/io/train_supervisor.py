@@ -21,7 +21,7 @@ from hdvmass.dataprep.tables import to_wide
 from hdvmass.errors import ConfigError
 from hdvmass.estimation.labelling import estimate_mass_and_regressors, excitation_features
 from hdvmass.estimation.regressors import REQUIRED
-from hdvmass.estimation.supervised import supervised_estimate
+from hdvmass.estimation.supervised import average_samples, supervised_estimate
 from hdvmass.io import tracking
 from hdvmass.io.json_safe import finite_or_none
 from hdvmass.io.parquet import read_dataset, scenario_table
@@ -65,6 +65,7 @@ def train_all(params: dict[str, Any], labelled_dir: Path, raw_dir: Path, models_
         raise ConfigError(f"supervisor.n_jobs = {n_jobs!r} is invalid: must be an integer >= 1")
     NetConfig.from_dict(dict(sp["net"]))  # configuration errors before any work
     TrainConfig.from_dict(dict(sp["train"]))
+    average_reliable_s(sp)
     for variant, vcfg in sp["variants"].items():
         path = labelled_dir / f"{vcfg['train_dataset']}.parquet"
         if not path.exists():
@@ -158,6 +159,7 @@ def _train_variant(job: tuple) -> tuple[str, dict[str, Any]]:
                         input_normaliser=norm,
                         extra={"kind_detail": f"supervisor/{variant}", "variant": variant, "rate_hz": rate,
                                "threshold": thr, "train_dataset": vcfg["train_dataset"], "label": label,
+                               "average_reliable_s": average_reliable_s(sp),
                                "history": res.history.to_dict(), "best_epoch": int(res.best_epoch)})
         # a stored checkpoint must load without running code from the file
         load_checkpoint(ckpt, expected_kind="supervisor", expected_vehicle=meta["vehicle"]["name"],
@@ -182,6 +184,15 @@ def _train_variant(job: tuple) -> tuple[str, dict[str, Any]]:
     supervisor_figures(figures_dir, variant, res.history, xs["test"], ys["test"], predict(res.model, xs["test"]),
                        arr, norm, inputs, thr, wltc_trace)
     return variant, result
+
+
+def average_reliable_s(sp: dict[str, Any]) -> float:
+    """``supervisor.average_reliable_s``, checked: seconds of reliable time the supervised estimate averages."""
+    value = sp.get("average_reliable_s")
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value) or value < 0:
+        raise ConfigError(f"supervisor.average_reliable_s = {value!r} is invalid: expected seconds >= 0 "
+                          "(0: the latest reliable RLS estimate, thesis figure 4.1)")
+    return float(value)
 
 
 def scores(proba: np.ndarray, y: np.ndarray, thr: float) -> dict[str, float]:
@@ -226,7 +237,8 @@ def supervised_wltc(model, norm, inputs, wltc, rate_out, thr, sp, params) -> tup
     usable = w["usable"][0].astype(bool)
     reliable = flag & usable  # in normal use the supervisor only runs inside the selection criteria
     m_rls = w["mass_hat_kg"][0]
-    m_sup = supervised_estimate(m_rls[None], reliable[None], float(sp["start_mass_kg"]))[0]
+    n_avg = average_samples(average_reliable_s(sp), rate_in)
+    m_sup = supervised_estimate(m_rls[None], reliable[None], float(sp["start_mass_kg"]), n_avg)[0]
     err_rls = np.abs(m_rls - m_true) / m_true * 100
     err_sup = np.abs(m_sup - m_true) / m_true * 100
     after = np.arange(x.shape[0]) >= int(float(params["rls"]["window_s"]) * rate_in)
@@ -234,10 +246,14 @@ def supervised_wltc(model, norm, inputs, wltc, rate_out, thr, sp, params) -> tup
         "rls_final_abs_pct_err": float(err_rls[-1]),
         "rls_mean_abs_pct_err": float(err_rls[after].mean()),
         "supervised_final_abs_pct_err": float(err_sup[-1]),
-        "supervised_max_abs_pct_err_reliable": float(err_rls[reliable].max()) if reliable.any() else float("nan"),
+        # the supervised estimate wherever it is flagged reliable; the RLS itself there is what figure 4.1's
+        # update (average_reliable_s = 0) would give
+        "supervised_max_abs_pct_err_reliable": float(err_sup[reliable].max()) if reliable.any() else float("nan"),
+        "rls_max_abs_pct_err_reliable": float(err_rls[reliable].max()) if reliable.any() else float("nan"),
         "supervised_mean_abs_pct_err_after_first_update": float(err_sup[np.maximum.accumulate(reliable)].mean())
         if reliable.any() else float("nan"),
         "reliable_share": float(reliable.mean()),
+        "average_reliable_s": average_reliable_s(sp),
         "flag_share_without_criteria": float(flag.mean()),
     }
     trace = {"t_s": w["t_s"][0], "speed_mps": w["speed_mps"][0], "gear": w["gear"][0], "m_rls": m_rls,

@@ -38,7 +38,7 @@ from hdvmass.estimation.labelling import excitation_features
 from hdvmass.estimation.regressors import REQUIRED as RLS_REQUIRED
 from hdvmass.estimation.regressors import RegressorConfig
 from hdvmass.estimation.regressors import compute_regressors
-from hdvmass.estimation.supervised import supervised_estimate
+from hdvmass.estimation.supervised import average_samples, supervised_estimate
 from hdvmass.learning.checkpoint import Checkpoint
 from hdvmass.physics.vehicle import VehicleParams
 from hdvmass.sensor.calibration import RelStdModel
@@ -213,14 +213,31 @@ class SupervisorSettings:
     threshold: float
     sequence_s: float = 120.0
     start_mass_kg: float | None = None  # None: mid-way between the vehicle's unladen and maximum mass
+    # the estimate is the mean RLS mass over the last average_s seconds of reliable samples
+    # (hdvmass.estimation.supervised; 0: the latest reliable sample, thesis figure 4.1)
+    average_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        a = self.average_s
+        if isinstance(a, bool) or not isinstance(a, (int, float)) or not math.isfinite(a) or a < 0:
+            raise ConfigError(f"supervised RLS average_s = {a!r}: expected a number of seconds >= 0")
 
     @classmethod
-    def from_checkpoint(cls, ckpt: Checkpoint, sequence_s: float = 120.0) -> SupervisorSettings:
+    def from_checkpoint(cls, ckpt: Checkpoint, sequence_s: float = 120.0,
+                        average_s: float | None = None) -> SupervisorSettings:
+        """Rate and threshold from the checkpoint; ``average_s`` None: the one stored with it by the stage
+        (``extra.average_reliable_s``; 0 for a checkpoint without it)."""
         try:
-            return cls(float(ckpt.extra["rate_hz"]), float(ckpt.extra["threshold"]), sequence_s)
+            rate_hz, threshold = float(ckpt.extra["rate_hz"]), float(ckpt.extra["threshold"])
         except (KeyError, TypeError, ValueError):
             raise DataError("supervisor checkpoint: extra.rate_hz and extra.threshold are required (written by "
                             f"the train_supervisor stage); it has {sorted(ckpt.extra)}") from None
+        if average_s is None:
+            stored = ckpt.extra.get("average_reliable_s", 0.0)
+            if isinstance(stored, bool) or not isinstance(stored, (int, float)):
+                raise DataError(f"supervisor checkpoint: extra.average_reliable_s = {stored!r}: expected seconds")
+            average_s = float(stored)
+        return cls(rate_hz, threshold, sequence_s, average_s=average_s)
 
 
 def _check_rate(log: CheckedLog, rate_hz: float, what: str) -> None:
@@ -255,7 +272,8 @@ def supervisor_inputs(log: CheckedLog, core: RlsCore, features: tuple[str, ...],
 
 def supervised_trace(log: CheckedLog, vehicle: VehicleParams, supervisor: Checkpoint,
                      settings: SupervisorSettings, config: RlsSensorConfig = THESIS_RLS) -> EstimateTrace:
-    """Supervised RLS (thesis figure 4.1): the RLS estimate while the supervisor says reliable, held otherwise."""
+    """Supervised RLS (thesis figure 4.1): updated from the RLS while the supervisor says reliable (the
+    latest estimate, or their mean over ``settings.average_s`` of reliable time), held otherwise."""
     from hdvmass.learning.train import predict
 
     if supervisor.kind != "supervisor" or supervisor.input_normaliser is None:
@@ -275,8 +293,11 @@ def supervised_trace(log: CheckedLog, vehicle: VehicleParams, supervisor: Checkp
     start = settings.start_mass_kg
     if start is None:
         start = 0.5 * (vehicle.body.mass_unladen_kg + vehicle.body.mass_max_kg)
-    m = supervised_estimate(core.mass_kg[None], reliable[None], start)[0]
-    s = supervised_estimate(core.std_kg[None], reliable[None], core.prior_std_kg)[0]
+    # the std of a mean of RLS estimates that share most of their window is not their std over sqrt(n):
+    # it is bounded by the mean of their stds (fully correlated), which is what is reported
+    n_avg = average_samples(settings.average_s, log.rate_hz)
+    m = supervised_estimate(core.mass_kg[None], reliable[None], start, n_avg)[0]
+    s = supervised_estimate(core.std_kg[None], reliable[None], core.prior_std_kg, n_avg)[0]
     h = core.half_window
     seen = _delay(np.maximum.accumulate(reliable), h, False)
     m, s = _delay(m, h, start), _delay(s, h, core.prior_std_kg)
@@ -286,7 +307,8 @@ def supervised_trace(log: CheckedLog, vehicle: VehicleParams, supervisor: Checkp
     info = {"variant": config.variant, "updating_share": float(_delay(reliable, h, False).mean()),
             "flag_share": float(flag.mean()), "used_share": float(core.used.mean()),
             "masked_samples": int(log.masked.sum()), "rate_hz": log.rate_hz,
-            "supervisor_rate_hz": settings.rate_hz, "threshold": settings.threshold}
+            "supervisor_rate_hz": settings.rate_hz, "threshold": settings.threshold,
+            "average_s": settings.average_s}
     if seen[-1] and not plausible[-1]:
         info["note"] = implausible_mass_note(float(m[-1]), vehicle)
     elif seen[-1] and not tight[-1]:

@@ -42,6 +42,7 @@ rate, :class:`LearnedStream` reproduces the batch path's windows exactly.
 from __future__ import annotations
 
 import math
+from collections import deque
 from collections.abc import Mapping, Sequence
 from typing import NamedTuple, Protocol, runtime_checkable
 
@@ -49,6 +50,7 @@ import numpy as np
 
 from hdvmass.dataprep.derived import DERIVED, CausalSlope, derived_window_s
 from hdvmass.errors import ConfigError, DataError
+from hdvmass.estimation.supervised import average_samples
 from hdvmass.learning.checkpoint import Checkpoint
 from hdvmass.physics.vehicle import VehicleParams
 from hdvmass.sensor import rls_kernel as K
@@ -170,8 +172,11 @@ class SupervisedRlsStream:
     The supervisor network steps once per block of rate_hz / supervisor rate
     samples (an integer) on the block's mean inputs, its state reset at the
     start of each sequence of the trained length, as the batch path runs it.
-    The estimate follows the RLS while the supervisor's latest flag is up and
-    the sample is used by the RLS, and holds otherwise.
+    The estimate is updated from the RLS while the supervisor's latest flag is
+    up and the sample is used by the RLS, and holds otherwise; the update is
+    the latest RLS estimate, or the mean of the last ``settings.average_s``
+    seconds of them (:func:`hdvmass.estimation.supervised.supervised_estimate`,
+    as the batch path).
     """
 
     def __init__(self, vehicle: VehicleParams, rate_hz: float, supervisor: Checkpoint, settings: SupervisorSettings,
@@ -198,6 +203,7 @@ class SupervisedRlsStream:
         self.start_mass_kg = (settings.start_mass_kg if settings.start_mass_kg is not None
                               else 0.5 * (vehicle.body.mass_unladen_kg + vehicle.body.mass_max_kg))
         self.prior_std_kg = config.prior_std(vehicle)
+        self.n_average = average_samples(settings.average_s, rate_hz)
         if "accel_mps2" in self.features and "accel_mps2" not in self.rls.channels and \
                 "accel_mps2" not in self.rls.required:
             self.rls = RlsStream(vehicle, rate_hz, config, (*channels, "accel_mps2"))
@@ -214,6 +220,9 @@ class SupervisedRlsStream:
         self._std = self.prior_std_kg
         self._seen = False
         self._delayed: list[np.ndarray] = []
+        self._reliable: deque[tuple[float, float]] = deque()  # the last n_average reliable (mass, std)
+        self._sum_mass = 0.0
+        self._sum_std = 0.0
 
     def update(self, sample: Mapping[str, float]) -> Estimate:
         est, m_j, used = self.rls.update_detail(sample)
@@ -237,7 +246,19 @@ class SupervisedRlsStream:
                 self._acc[:] = 0.0
                 self._n_acc = 0
             if self._flag and used:
-                self._mass, self._std, self._seen = est.mass_kg, est.mass_std_kg, True
+                self._seen = True
+                if self.n_average == 1:
+                    self._mass, self._std = est.mass_kg, est.mass_std_kg
+                else:
+                    self._reliable.append((est.mass_kg, est.mass_std_kg))
+                    self._sum_mass += est.mass_kg
+                    self._sum_std += est.mass_std_kg
+                    if len(self._reliable) > self.n_average:
+                        old_mass, old_std = self._reliable.popleft()
+                        self._sum_mass -= old_mass
+                        self._sum_std -= old_std
+                    n = len(self._reliable)
+                    self._mass, self._std = self._sum_mass / n, self._sum_std / n
         # hdvmass.sensor.plausibility, as supervised_trace applies it
         ok = (self._seen and self._std <= SUPERVISED_MAX_REL_STD * self._mass
               and bool(vehicle_mass_plausible(self._mass, self.rls.vehicle)))
