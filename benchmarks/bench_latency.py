@@ -139,6 +139,15 @@ def main(argv: list[str] | None = None) -> int:
         sup_stream.update(r)
     sup_stream.reset()
     res["stream_us_per_sample"]["supervised_rls_100hz"] = round(_per_call_us(sup_stream.update, rows[:30000], 2), 2)
+    # every sample flagged (threshold 0), so every used sample updates: the latest estimate against the
+    # 60 s mean of reliable time (a running sum over a 6000-sample queue)
+    for key, average_s in (("supervised_rls_100hz_all_reliable_latest", 0.0),
+                           ("supervised_rls_100hz_all_reliable_average_60s", 60.0)):
+        st = SupervisedRlsStream(veh, 100.0, sup_ck, SupervisorSettings(10.0, 0.0, average_s=average_s), cfg0)
+        for r in rows[:2000]:
+            st.update(r)
+        st.reset()
+        res["stream_us_per_sample"][key] = round(_per_call_us(st.update, rows[:30000], 2), 2)
     rows10 = rows[::10]
     for policy in ("onset", "rolling"):
         ls = LearnedStream(veh, est_ck, LearnedSettings.from_checkpoint(est_ck, window_start=policy))
@@ -196,6 +205,9 @@ def main(argv: list[str] | None = None) -> int:
         res["batch_s"][f"rls_{variant}"] = timed(lambda: rls_trace(check_log(df, veh, rls_required(c)), veh, c))
     res["batch_s"]["supervised_rls"] = timed(lambda: supervised_trace(
         check_log(df, veh, rls_required(cfg0) + ["accel_mps2"]), veh, sup_ck, SupervisorSettings(10.0, 0.5), cfg0))
+    res["batch_s"]["supervised_rls_all_reliable_average_60s"] = timed(lambda: supervised_trace(
+        check_log(df, veh, rls_required(cfg0) + ["accel_mps2"]), veh, sup_ck,
+        SupervisorSettings(10.0, 0.0, average_s=60.0), cfg0))
     for policy in ("onset", "rolling"):
         res["batch_s"][f"lstm_{policy}"] = timed(lambda: learned_trace(
             check_log(df, veh, source_columns(EST_FEATURES) + ["gear"]), veh, est_ck,
