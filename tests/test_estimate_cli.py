@@ -93,7 +93,9 @@ def test_supervised_average_window_from_the_command_line(tmp_path, base_log, mod
         tables[avg] = pd.read_csv(out)["mass_kg"].to_numpy()
     # the 20 s mean moves less from sample to sample than the estimate it averages
     assert np.abs(np.diff(tables["20"])).sum() < 0.5 * np.abs(np.diff(tables["0"])).sum()
-    capsys.readouterr()
+    text = capsys.readouterr().out
+    assert "update          the latest reliable RLS estimate" in text
+    assert "update          mean RLS mass over the last 20 s of reliable samples" in text
     assert main(_estimate(log, "--method", "rls", "--average-s", "20")) == 2
     assert "only --method supervised-rls averages" in capsys.readouterr().err
     assert main(_estimate(log, "--method", "supervised-rls", "--model", str(always), "--average-s", "-3")) == 2

@@ -220,6 +220,9 @@ def format_summary(summary: dict[str, Any]) -> str:
         f"final estimate  {m:.0f} kg +- {s:.0f} kg (1 std, {100 * s / m:.1f} %)"
         f"{'' if summary['final_reliable'] else '  [not reliable]'}",
         *([f"note            {summary['note']}"] if summary.get("note") else []),
+        *([f"update          mean RLS mass over the last {summary['average_s']:g} s of reliable samples"
+           if summary["average_s"] > 0 else "update          the latest reliable RLS estimate (thesis figure 4.1)"]
+          if "average_s" in summary else []),
         f"reliable        {100 * summary['reliable_share']:.1f} % of the {summary['duration_s']:.0f} s log",
         f"samples         {summary['n_samples']} at {summary.get('rate_hz', float('nan')):g} Hz"
         f", {summary.get('masked_samples', 0)} masked (filled gaps)",
