@@ -269,9 +269,10 @@ def test_supervisor_settings_check_the_average_window():
     assert SupervisorSettings.from_checkpoint(ckpt, average_s=0.0).average_s == 0.0
     old = Checkpoint(net, "supervisor", "truck", feats, None, None, {"rate_hz": 10.0, "threshold": 0.4})
     assert SupervisorSettings.from_checkpoint(old).average_s == 0.0
-    bad = Checkpoint(net, "supervisor", "truck", feats, None, None, {**extra, "average_reliable_s": "60"})
-    with pytest.raises(DataError, match="average_reliable_s = '60'"):
-        SupervisorSettings.from_checkpoint(bad)
+    for value in ("60", -5.0, float("nan")):
+        bad = Checkpoint(net, "supervisor", "truck", feats, None, None, {**extra, "average_reliable_s": value})
+        with pytest.raises(DataError, match=r"average_reliable_s = .*: expected seconds >= 0"):
+            SupervisorSettings.from_checkpoint(bad)
 
 
 def test_estimate_is_a_named_triple():

@@ -11,9 +11,10 @@ reliable stretch often opens while the sliding-window RLS is still moving
 (its window still holds the weakly excited samples from before the flag
 went up), and a flag that flickers up for a second or two then passes that
 transient straight into the estimate (README, "Supervisor and supervised
-RLS", for what it did on the WLTC run at 12 t). The mass of a laden truck does not change while it
-drives, so averaging over reliable time loses nothing there; it only delays
-the adoption of a new mass by that much reliable driving.
+RLS", for what it did on the WLTC run at 12 t). The mass of a laden truck
+does not change while it drives, so averaging over reliable time loses
+nothing there; it only delays the adoption of a new mass by that much
+reliable driving.
 """
 
 from __future__ import annotations

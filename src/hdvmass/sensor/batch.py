@@ -234,8 +234,9 @@ class SupervisorSettings:
                             f"the train_supervisor stage); it has {sorted(ckpt.extra)}") from None
         if average_s is None:
             stored = ckpt.extra.get("average_reliable_s", 0.0)
-            if isinstance(stored, bool) or not isinstance(stored, (int, float)):
-                raise DataError(f"supervisor checkpoint: extra.average_reliable_s = {stored!r}: expected seconds")
+            if isinstance(stored, bool) or not isinstance(stored, (int, float)) or not math.isfinite(stored) \
+                    or stored < 0:
+                raise DataError(f"supervisor checkpoint: extra.average_reliable_s = {stored!r}: expected seconds >= 0")
             average_s = float(stored)
         return cls(rate_hz, threshold, sequence_s, average_s=average_s)
 
