@@ -73,7 +73,7 @@ CLI_METHOD = {"rls-vahidi": ["--method", "rls", "--rls-variant", "vahidi"],
               "supervised-rls-latest": ["--method", "supervised-rls", "--average-s", "0"]}
 
 
-def _shown(path: Path | None) -> str | None:
+def repo_relative(path: Path | None) -> str | None:
     """The model's path as the report stores it: relative to the repository when inside it."""
     if path is None:
         return None
@@ -151,6 +151,33 @@ def run_method(method: str, logs: list[tuple[pd.DataFrame, dict]], tmp: Path, mo
     }
 
 
+def estimator_mass_range_kg(estimator: Path) -> tuple[float, float]:
+    """The mass range [kg] an estimator checkpoint was trained on (its label normalisation)."""
+    ck = torch.load(estimator, map_location="cpu", weights_only=True)
+    return float(ck["label_normaliser"]["x_min"][0]), float(ck["label_normaliser"]["x_max"][0])
+
+
+def grid_ramp_logs(veh: VehicleParams, lo_kg: float, hi_kg: float, seed: int) -> tuple[list, dict]:
+    """The ``ramps`` log set (module docstring) for a network trained on [lo_kg, hi_kg], and its description."""
+    masses = [lo_kg + (hi_kg - lo_kg) * f for f in (0.07, 0.31, 0.55, 0.79)]
+    logs = ramp_logs(veh, masses, (65.0, 75.0, 85.0), (0.0, 100.0), (35.0, 65.0, 85.0), (1.5, 3.0), 20.0,
+                     seed=seed + 3)
+    return logs, {"n": len(logs), "duration_s": 20.0, "masses_kg": masses}
+
+
+def drawn_ramp_logs(veh: VehicleParams, lo_kg: float, hi_kg: float, n: int, seed: int) -> tuple[list, dict]:
+    """The ``random_ramps`` log set: every value drawn over the training catalogue's ranges (``params.yaml``)."""
+    cat = yaml.safe_load((ROOT / "params.yaml").read_text())["datasets"]["estimator"]
+    pedals = [*cat["initial_pedals_pct"], *cat["final_pedals_pct"]]
+    ranges = {"initial_speed_kph": (min(cat["initial_speeds_kph"]), max(cat["initial_speeds_kph"])),
+              "pedal_pct": (min(pedals), max(pedals)),
+              "ramp_time_s": (min(cat["ramp_times_s"]), max(cat["ramp_times_s"]))}
+    logs = random_ramp_logs(veh, (lo_kg, hi_kg), n, seed + 11, duration_s=20.0,
+                            **{k: tuple(map(float, v)) for k, v in ranges.items()})
+    return logs, {"n": len(logs), "duration_s": 20.0, "mass_range_kg": [lo_kg, hi_kg],
+                  **{k: list(v) for k, v in ranges.items()}}
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--models", type=Path, default=ROOT / "models",
@@ -188,7 +215,8 @@ def main(argv: list[str] | None = None) -> int:
     w_step = 530.0
     wltc = wltc_logs(veh, 7130.0, w_step, args.n_wltc, seed=args.seed + 7, cycle_start_s=0.0)
     result: dict = {"vehicle": veh.name, "seed": args.seed, "torque_gain_error_std": veh.sensors.torque_gain_error_std,
-                    "models": {"supervisor": _shown(supervisor), "estimator": _shown(estimator), "note": args.note},
+                    "models": {"supervisor": repo_relative(supervisor), "estimator": repo_relative(estimator),
+                               "note": args.note},
                     "log_sets": {"random_pedal": {"n": len(pedal_logs), "duration_s": args.duration_s,
                                                   "masses_kg": m_pedal.tolist()},
                                  "random_pedal_exact_torque": {"n": len(exact_logs), "duration_s": args.duration_s,
@@ -224,22 +252,9 @@ def main(argv: list[str] | None = None) -> int:
                                                         vehicle=str(exact_vehicle)),
                 "wltc": run_method("supervised-rls-latest", wltc, tmp_path, supervisor)}
         if estimator is not None:
-            ck = torch.load(estimator, map_location="cpu", weights_only=True)
-            lo, hi = ck["label_normaliser"]["x_min"][0], ck["label_normaliser"]["x_max"][0]
-            span = hi - lo
-            masses = [lo + span * f for f in (0.07, 0.31, 0.55, 0.79)]
-            ramps = ramp_logs(veh, masses, (65.0, 75.0, 85.0), (0.0, 100.0), (35.0, 65.0, 85.0), (1.5, 3.0), 20.0,
-                              seed=args.seed + 3)
-            result["log_sets"]["ramps"] = {"n": len(ramps), "duration_s": 20.0, "masses_kg": masses}
-            cat = yaml.safe_load((ROOT / "params.yaml").read_text())["datasets"]["estimator"]
-            pedals = [*cat["initial_pedals_pct"], *cat["final_pedals_pct"]]
-            ranges = {"initial_speed_kph": (min(cat["initial_speeds_kph"]), max(cat["initial_speeds_kph"])),
-                      "pedal_pct": (min(pedals), max(pedals)),
-                      "ramp_time_s": (min(cat["ramp_times_s"]), max(cat["ramp_times_s"]))}
-            drawn = random_ramp_logs(veh, (lo, hi), args.n_random_ramps, args.seed + 11, duration_s=20.0,
-                                     **{k: tuple(map(float, v)) for k, v in ranges.items()})
-            result["log_sets"]["random_ramps"] = {"n": len(drawn), "duration_s": 20.0, "mass_range_kg": [lo, hi],
-                                                  **{k: list(v) for k, v in ranges.items()}}
+            lo, hi = estimator_mass_range_kg(estimator)
+            ramps, result["log_sets"]["ramps"] = grid_ramp_logs(veh, lo, hi, args.seed)
+            drawn, result["log_sets"]["random_ramps"] = drawn_ramp_logs(veh, lo, hi, args.n_random_ramps, args.seed)
             wltc_in = [lw for lw in wltc if lo <= lw[1]["mass_kg"] <= hi]
             res["lstm"] = {"ramps_reliable": run_method("lstm", ramps, tmp_path, estimator, only_reliable=True),
                            "random_ramps_reliable": run_method("lstm", drawn, tmp_path, estimator,
