@@ -36,8 +36,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from bench_estimate_accuracy import (  # noqa: E402
-    drawn_ramp_logs, estimator_mass_range_kg, grid_ramp_logs, repo_relative)
+from bench_estimate_accuracy import drawn_ramp_logs, grid_ramp_logs, repo_relative  # noqa: E402
 
 from hdvmass.dataprep.derived import source_columns  # noqa: E402
 from hdvmass.learning.checkpoint import load_checkpoint  # noqa: E402
@@ -95,7 +94,7 @@ def main(argv: list[str] | None = None) -> dict:
     veh = VehicleParams.from_dict(yaml.safe_load((ROOT / "conf" / "vehicle" / "truck.yaml").read_text()))
     ckpt = load_checkpoint(args.estimator, expected_kind="estimator", expected_vehicle=veh.name)
     settings = batch.LearnedSettings.from_checkpoint(ckpt)
-    lo, hi = estimator_mass_range_kg(args.estimator)
+    lo, hi = float(ckpt.label_normaliser.x_min[0]), float(ckpt.label_normaliser.x_max[0])  # its training range
     report: dict = {"estimator": repo_relative(args.estimator), "seed": args.seed,
                     "top_speed_kph": veh.body.top_speed_kph, "sets": {}}
     sets = {"ramps": grid_ramp_logs(veh, lo, hi, args.seed)[0],
