@@ -573,7 +573,7 @@ train_estimator:
     dropout: 0.5
     layer_norm: true
     sequence_s: 10
-    rate_hz: 10
+    rate_hz: 5
     input_scaling: standard
     optimiser: adam
     lr_initial: 0.0025
@@ -803,7 +803,7 @@ preprocess:
     no_braking: true
     pedal_applied: true
   truck:
-    rate_hz: 10
+    rate_hz: 5
     sequence_s: 10
     features:
     - speed_mps

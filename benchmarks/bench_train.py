@@ -1,17 +1,20 @@
-"""Seconds per training epoch of the two networks on random data of the thesis's shapes.
+"""Seconds per training epoch of the networks on random data of the stage's shapes.
 
-Shapes after resampling the 100 Hz signals to 10 Hz (DESIGN section 8):
-
-* estimator (thesis 5.1): 3465 sequences x 10 s = 100 steps x 5 features,
-  2 x 16 LSTM, sequence-to-one, batch 256; validation 385 sequences (1/9);
+* truck estimator (thesis 5.1, table 5.1): 5670 training and 810 validation
+  windows of 10 s x 5 features, 2 x 16 LSTM, sequence-to-one, batch 64, at
+  the configured 5 Hz (50 steps) and at the earlier 10 Hz (100 steps), the
+  measurement behind ``preprocess.truck.rate_hz`` (conf/config.yaml);
 * supervisor (thesis 4.2): 160 sequences x 120 s = 1200 steps x 5 features,
   2 x 8 LSTM, sequence-to-sequence, batch 32; validation 20 sequences.
 
 Each case runs the real training loop (:func:`hdvmass.learning.train.fit`,
 flush-to-zero on) for ``--epochs`` epochs; the first is a warm-up and is
-not counted. An epoch's time includes its validation pass.
+not counted. An epoch's time includes its validation pass. ``--jobs 2``
+runs the cases two at a time in separate processes, as ``train_estimator``
+runs its networks, so that both rates of a pair see the same machine load
+(its speed varies about 2x from hour to hour).
 
-    python benchmarks/bench_train.py [--epochs 4] [--threads 1 2] [--only estimator] [--json PATH]
+    python benchmarks/bench_train.py [--epochs 11] [--threads 1] [--jobs 2] [--only estimator] [--json PATH]
 
 For the allocator setting of DESIGN section 8, start Python with
 ``GLIBC_TUNABLES=glibc.malloc.mmap_threshold=4294967296:glibc.malloc.trim_threshold=17179869184``.
@@ -27,6 +30,7 @@ import os
 import platform
 import statistics
 import sys
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,6 +38,7 @@ import torch
 
 from hdvmass.learning.models import EstimatorNet, NetConfig, SupervisorNet, parameter_count_torch
 from hdvmass.learning.train import TrainConfig, fit
+from machine import cpu_model  # benchmarks/machine.py, beside this script
 
 
 @dataclass(frozen=True)
@@ -48,9 +53,10 @@ class Case:
     batch_size: int
 
 
+TRUCK_NET = NetConfig(cell="lstm", hidden_units=16, n_layers=2, dropout=0.5, n_inputs=5)
 CASES = (
-    Case("estimator 2x16 LSTM seq-to-one", "estimator", 3465, 385, 100, 5,
-         NetConfig(cell="lstm", hidden_units=16, n_layers=2, dropout=0.5, n_inputs=5), 256),
+    Case("truck 2x16 LSTM, 5 Hz", "estimator", 5670, 810, 50, 5, TRUCK_NET, 64),
+    Case("truck 2x16 LSTM, 10 Hz", "estimator", 5670, 810, 100, 5, TRUCK_NET, 64),
     Case("supervisor 2x8 LSTM seq-to-seq", "supervisor", 160, 20, 1200, 5,
          NetConfig(cell="lstm", hidden_units=8, n_layers=2, dropout=0.2, n_inputs=5), 32),
 )
@@ -104,21 +110,23 @@ def run_case(case: Case, n_threads: int, n_epochs: int, seed: int) -> dict[str, 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--epochs", type=int, default=4, help="epochs per case; the first is a warm-up")
-    ap.add_argument("--threads", type=int, nargs="+", default=[1, 2])
+    ap.add_argument("--epochs", type=int, default=11, help="epochs per case; the first is a warm-up")
+    ap.add_argument("--threads", type=int, nargs="+", default=[1])
+    ap.add_argument("--jobs", type=int, default=2, help="cases run side by side (processes)")
     ap.add_argument("--only", choices=["estimator", "supervisor"], default=None)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", dest="json_path", default=None, help="also write the results to this JSON file")
     args = ap.parse_args(argv)
 
-    rows = []
-    for case in CASES:
-        if args.only and case.kind != args.only:
-            continue
-        for n_threads in args.threads:
-            rows.append(run_case(case, n_threads, args.epochs, args.seed))
-            r = rows[-1]
-            print(f"  {r['case']:<34} threads={n_threads}: {r['epoch_s_median']:.3f} s/epoch", file=sys.stderr)
+    jobs = [(case, n_threads, args.epochs, args.seed) for case in CASES if not args.only or case.kind == args.only
+            for n_threads in args.threads]
+    if args.jobs > 1:
+        with ProcessPoolExecutor(args.jobs) as pool:
+            rows = list(pool.map(run_case, *zip(*jobs)))
+    else:
+        rows = [run_case(*job) for job in jobs]
+    for r in rows:
+        print(f"  {r['case']:<34} threads={r['threads']}: {r['epoch_s_median']:.3f} s/epoch", file=sys.stderr)
 
     load = os.getloadavg() if hasattr(os, "getloadavg") else (float("nan"),) * 3
     print(f"\ntorch {torch.__version__}, {platform.processor() or platform.machine()}, "
@@ -135,10 +143,12 @@ def main(argv: list[str] | None = None) -> int:
             "torch": str(torch.__version__),
             "python": platform.python_version(),
             "machine": platform.machine(),
+            "cpu": cpu_model(),
             "cpu_count": os.cpu_count(),
             "load_average": list(load),
             "glibc_tunables": os.environ.get("GLIBC_TUNABLES", ""),
             "epochs": args.epochs,
+            "jobs": args.jobs,
         }
         with open(args.json_path, "w") as f:
             json.dump({"meta": meta, "results": rows}, f, indent=2)

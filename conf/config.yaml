@@ -25,14 +25,17 @@ preprocess:
     # (docs/wltc_rls_diagnosis.md). Rule-based RLS gating on engine torque or pedal is common (thesis ref. [10]).
     pedal_applied: true
   truck:             # inputs of the truck estimators N1-N4 (thesis 5.1), resampled (DESIGN §8)
-    rate_hz: 10
+    # 5 Hz (thesis: 100 Hz): 50 steps per 10 s window. oneDNN's LSTM costs more per step on longer sequences
+    # here, and an epoch took 1.7x less time than at 10 Hz (README, "Learned mass estimators", which also
+    # gives what it cost in accuracy); `preprocess.truck.rate_hz=10` restores the earlier rate.
+    rate_hz: 5
     sequence_s: 10
     # Thesis 5.1: speed, acceleration, engine torque, engine speed, pedal. The acceleration here is the slope
     # of the wheel speed (hdvmass.dataprep.derived), not the accelerometer: its per-run bias (0.02 m/s2 std)
     # is 10 % of the 0.2 m/s2 of the T2 window, and with it N4's T1-T4 max error was 12.9 % (README,
     # "Learned mass estimators"). features: [..., accel_mps2, ...] restores the accelerometer.
     features: [speed_mps, accel_from_speed_mps2, engine_torque_nm, engine_speed_rpm, pedal_pct]
-    derived_window_s: 0.4   # the causal slope's window: 5 samples at 10 Hz (0.2 s lag)
+    derived_window_s: 0.4   # the causal slope's window: 3 samples at 5 Hz (0.2 s lag)
   bus:               # inputs of the bus estimator (thesis 5.5)
     rate_hz: 10
     sequence_s: 20

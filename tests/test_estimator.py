@@ -154,7 +154,8 @@ def test_composed_networks_follow_table_5_1_and_the_thesis_counts():
     for s in specs.values():
         # PyTorch's second bias vector per gate (b_hh): 4 n per LSTM layer
         assert parameter_count_torch(EstimatorNet(s.net)) == parameter_count_thesis(s.net) + 2 * 4 * s.net.hidden_units
-        assert s.rate_hz == 10 and s.train.n_threads == 1
+        # conf/config.yaml: the trucks at 5 Hz (preprocess.truck.rate_hz), the bus at 10 Hz
+        assert s.rate_hz == (10 if s.vehicle == "city_bus" else 5) and s.train.n_threads == 1
 
 
 def test_profiles_pick_their_networks_and_smoke_trains_in_seconds():

@@ -2,9 +2,10 @@
 # (5.3), and the bus (5.5). Network and optimiser follow table 5.1; the schedule is this machine's (below).
 #
 # Thesis schedule: MATLAB, full batch, 5000 epochs (truck) / 20000 epochs (bus) at 100 Hz / 20 Hz on an A100,
-# no early stopping, best-validation weights kept. Here: 10 Hz windows (anti-aliased in preprocess), mini-batches,
-# at most max_epochs with early stopping after patience_epochs without a better validation loss, best-validation
-# weights kept, two networks side by side on 1 torch thread each (DESIGN section 8). See README "Learned estimators".
+# no early stopping, best-validation weights kept. Here: 5 Hz truck and 10 Hz bus windows (anti-aliased in
+# preprocess), mini-batches, at most max_epochs with early stopping after patience_epochs without a better
+# validation loss, best-validation weights kept, two networks side by side on 1 torch thread each (DESIGN
+# section 8). See README "Learned estimators".
 seed: ${seed}
 n_jobs: 2               # networks trained side by side (processes)
 n_threads: 1            # torch threads per process: 2 x 1 thread beat 1 x 2 threads here (DESIGN section 8)

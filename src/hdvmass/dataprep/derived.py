@@ -32,7 +32,7 @@ __all__ = ["DERIVED", "DEFAULT_WINDOW_S", "CausalSlope", "add_derived", "causal_
 
 # derived column -> the logged column it is the slope of
 DERIVED: dict[str, str] = {"accel_from_speed_mps2": "speed_mps"}
-DEFAULT_WINDOW_S = 0.4  # 5 samples at the networks' 10 Hz: 0.2 s of lag
+DEFAULT_WINDOW_S = 0.4  # 0.2 s of lag: 3 samples at the truck networks' 5 Hz, 5 at the bus's 10 Hz
 
 
 def derived_window_s(checkpoint: Any) -> float:
