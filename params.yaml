@@ -584,7 +584,7 @@ train_estimator:
     l2_regularisation: 0.0
     momentum: 0.9
     batch_size: 64
-    max_epochs: 150
+    max_epochs: 130
     patience_epochs: 40
   bus:
     cell: lstm
