@@ -1,0 +1,133 @@
+"""N4 at two input rates over extra seeds: how much of a rate's effect is the seed's.
+
+For each rate and seed this composes ``params.yaml`` with
+``train_estimator.seed=S``, trains N4 alone with ``stages/train_estimator.py``
+(the std calibration included), tests it with ``hdvmass estimator-test``
+(WLTC windows T1-T6) and runs ``benchmarks/lstm_grid_misses.py`` on it
+(window-level ±2 std coverage on the virtual-sensor benchmark's grid and
+drawn ramps). Each rate runs with the schedule it was the default with: 5 Hz
+at most 130 epochs (the default), 10 Hz at most 150. A rate other than the
+configured one is preprocessed into the work folder first. Two trainings run
+side by side, one torch thread each, as in the stage.
+
+    python benchmarks/truck_rate_seeds.py [--rates 5 10] [--seeds 1 2] [--work build/truck_rate_seeds]
+        [--json benchmarks/results/truck_rate_seeds.json]
+
+About 10 minutes for the defaults on 2 cores. A job whose outputs are
+already in the work folder is not run again (delete the folder to redo it), so
+``wall_s_this_call`` covers only what this call ran.
+The models of ``dvc repro`` are the configured seed (``seed`` in params.yaml)
+and are not retrained here.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+MAX_EPOCHS = {5: 130, 10: 150}  # each rate's schedule as it was the default
+ALLOCATOR = "glibc.malloc.mmap_threshold=4294967296:glibc.malloc.trim_threshold=17179869184"
+
+
+def _run(cmd: list[str], log: Path, cwd: Path = ROOT) -> None:
+    env = {**os.environ, "GLIBC_TUNABLES": ALLOCATOR}
+    with log.open("w") as f:
+        proc = subprocess.run(cmd, cwd=cwd, stdout=f, stderr=subprocess.STDOUT, env=env)
+    if proc.returncode != 0:
+        raise SystemExit(f"{' '.join(cmd)} failed (rc {proc.returncode}); see {log}")
+
+
+def _compose(overrides: list[str], out: Path) -> None:
+    out.parent.mkdir(parents=True, exist_ok=True)
+    _run([sys.executable, "-m", "hdvmass.cli", "compose-params", *overrides, "--out", str(out)],
+         out.with_suffix(".log"))
+
+
+def prepared_dir(rate: int, configured_rate: float, work: Path) -> Path:
+    """data/prepared for the configured rate, else a preprocessed copy in the work folder."""
+    if float(rate) == float(configured_rate):
+        return ROOT / "data" / "prepared"
+    out = work / f"prepared_{rate}hz"
+    if not (out / "truck_test.parquet").exists():
+        params = work / f"preprocess_{rate}hz.yaml"
+        _compose([f"preprocess.truck.rate_hz={rate}"], params)
+        print(f"preprocess at {rate} Hz -> {out}", file=sys.stderr, flush=True)
+        _run([sys.executable, "stages/preprocess.py", "--params", str(params), "--raw", "data/raw",
+              "--out", str(out)], work / f"preprocess_{rate}hz.out")
+    return out
+
+
+def train_and_test(rate: int, seed: int, prepared: Path, work: Path) -> dict:
+    job = work / f"n4_{rate}hz_seed{seed}"
+    params = job / "params.yaml"
+    overrides = [f"preprocess.truck.rate_hz={rate}", f"train_estimator.truck.max_epochs={MAX_EPOCHS[rate]}",
+                 f"train_estimator.seed={seed}", "train_estimator.networks=[N4]"]
+    model = job / "models" / "estimator_N4.pt"
+    if not (job / "train_estimator.json").exists():
+        _compose(overrides, params)
+        print(f"train N4 at {rate} Hz, seed {seed}", file=sys.stderr, flush=True)
+        _run([sys.executable, str(ROOT / "stages" / "train_estimator.py"), "--params", "params.yaml",
+              "--prepared", str(prepared), "--models", "models", "--metrics", "train_estimator.json"],
+             job / "train.log", cwd=job)
+    if not (job / "test.json").exists():
+        _run([sys.executable, "-m", "hdvmass.cli", "estimator-test", "--models", str(job / "models"),
+              "--prepared", str(prepared), "--json", str(job / "test.json")], job / "test.log")
+    if not (job / "grid.json").exists():
+        _run([sys.executable, str(ROOT / "benchmarks" / "lstm_grid_misses.py"), "--estimator", str(model),
+              "--json", str(job / "grid.json")], job / "grid.log")
+    trained = json.loads((job / "train_estimator.json").read_text())["networks"]["N4"]
+    test = json.loads((job / "test.json").read_text())["N4"]
+    grid = json.loads((job / "grid.json").read_text())["sets"]
+    t14 = [test["segments"][f"T{j}"] for j in (1, 2, 3, 4)]
+    return {
+        "rate_hz": rate, "seed": seed, "max_epochs": MAX_EPOCHS[rate], "overrides": overrides,
+        "val_mape_pct": trained["val_mape_pct"], "best_epoch": trained["best_epoch"],
+        "epochs_run": trained["epochs_run"], "train_s": trained["train_s"],
+        # T1-T4 over the loads in N4's range: the mean of the four segment means, the largest window
+        "t1_t4_mean_abs_pct_err": sum(s["mean_ape_pct"] for s in t14) / 4,
+        "t1_t4_max_abs_pct_err": max(s["max_ape_pct"] for s in t14),
+        "grid_windows_inside_2std": grid["ramps"]["inside_2std"],
+        "grid_reliable_windows": grid["ramps"]["n_reliable_windows"],
+        "drawn_windows_inside_2std": grid["random_ramps"]["inside_2std"],
+        "drawn_reliable_windows": grid["random_ramps"]["n_reliable_windows"],
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--rates", type=int, nargs="+", default=[5, 10], choices=sorted(MAX_EPOCHS))
+    ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2])
+    ap.add_argument("--work", type=Path, default=ROOT / "build" / "truck_rate_seeds")
+    ap.add_argument("--json", type=Path, default=ROOT / "benchmarks" / "results" / "truck_rate_seeds.json")
+    args = ap.parse_args(argv)
+    t0 = time.perf_counter()
+    configured = yaml.safe_load((ROOT / "params.yaml").read_text())
+    configured_rate = configured["preprocess"]["truck"]["rate_hz"]
+    args.work.mkdir(parents=True, exist_ok=True)
+    prepared = {r: prepared_dir(r, configured_rate, args.work) for r in args.rates}
+    jobs = [(r, s) for r in args.rates for s in args.seeds]
+    with ThreadPoolExecutor(2) as pool:  # each job is its own process; two side by side
+        rows = list(pool.map(lambda rs: train_and_test(rs[0], rs[1], prepared[rs[0]], args.work), jobs))
+    for r in rows:
+        print(f"{r['rate_hz']:>3} Hz seed {r['seed']}: val {r['val_mape_pct']:.2f} %, T1-T4 mean "
+              f"{r['t1_t4_mean_abs_pct_err']:.2f} max {r['t1_t4_max_abs_pct_err']:.2f} %, grid inside ±2 std "
+              f"{r['grid_windows_inside_2std']:.3f} ({r['grid_reliable_windows']}), drawn "
+              f"{r['drawn_windows_inside_2std']:.3f} ({r['drawn_reliable_windows']}), {r['train_s']:.0f} s")
+    args.json.parent.mkdir(parents=True, exist_ok=True)
+    args.json.write_text(json.dumps({"configured_seed": configured["train_estimator"]["seed"],
+                                     "configured_rate_hz": configured_rate, "rows": rows,
+                                     "wall_s_this_call": round(time.perf_counter() - t0, 1)}, indent=1) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
