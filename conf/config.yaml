@@ -27,7 +27,8 @@ preprocess:
   truck:             # inputs of the truck estimators N1-N4 (thesis 5.1), resampled (DESIGN §8)
     # 5 Hz (thesis: 100 Hz): 50 steps per 10 s window. oneDNN's LSTM costs more per step on longer sequences
     # here, and an epoch took 1.7x less time than at 10 Hz (README, "Learned mass estimators", which also
-    # gives what it cost in accuracy); `preprocess.truck.rate_hz=10` restores the earlier rate.
+    # gives what it cost in accuracy); `preprocess.truck.rate_hz=10 train_estimator.truck.max_epochs=150`
+    # restores the earlier networks.
     rate_hz: 5
     sequence_s: 10
     # Thesis 5.1: speed, acceleration, engine torque, engine speed, pedal. The acceleration here is the slope

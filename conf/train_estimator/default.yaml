@@ -34,7 +34,7 @@ truck:                  # N1-N4: table 5.1
   grad_clip_mode: per_parameter   # MATLAB's l2norm: each parameter tensor on its own
   l2_regularisation: 0.0   # on weight matrices (MATLAB's default would be 1e-4)
   momentum: 0.9            # sgd only
-  batch_size: 64        # thesis: full batch (3465); 54 updates per epoch instead of 1
+  batch_size: 64        # thesis: full batch (3465); 89 updates per epoch (5670 windows) instead of 1
   max_epochs: 130       # thesis: 5000. At 5 Hz the best epochs of N1-N4 were 61-121 of 150 (README), so 130
   patience_epochs: 40   # keeps every one of them; thesis: no early stopping. 2-3 min per network, two side by side
 bus:                    # thesis 5.5: 2 x 15 LSTM; inputs preprocess.bus.features
