@@ -31,9 +31,11 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-import yaml
-
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "src"))
+
+from hdvmass.config import compose_params, load_params, write_params  # noqa: E402
+
 MAX_EPOCHS = {5: 130, 10: 150}  # each rate's schedule as it was the default
 ALLOCATOR = "glibc.malloc.mmap_threshold=4294967296:glibc.malloc.trim_threshold=17179869184"
 
@@ -48,8 +50,7 @@ def _run(cmd: list[str], log: Path, cwd: Path = ROOT) -> None:
 
 def _compose(overrides: list[str], out: Path) -> None:
     out.parent.mkdir(parents=True, exist_ok=True)
-    _run([sys.executable, "-m", "hdvmass.cli", "compose-params", *overrides, "--out", str(out)],
-         out.with_suffix(".log"))
+    write_params(out, compose_params(overrides))
 
 
 def prepared_dir(rate: int, configured_rate: float, work: Path) -> Path:
@@ -87,14 +88,13 @@ def train_and_test(rate: int, seed: int, prepared: Path, work: Path) -> dict:
     trained = json.loads((job / "train_estimator.json").read_text())["networks"]["N4"]
     test = json.loads((job / "test.json").read_text())["N4"]
     grid = json.loads((job / "grid.json").read_text())["sets"]
-    t14 = [test["segments"][f"T{j}"] for j in (1, 2, 3, 4)]
     return {
         "rate_hz": rate, "seed": seed, "max_epochs": MAX_EPOCHS[rate], "overrides": overrides,
         "val_mape_pct": trained["val_mape_pct"], "best_epoch": trained["best_epoch"],
         "epochs_run": trained["epochs_run"], "train_s": trained["train_s"],
-        # T1-T4 over the loads in N4's range: the mean of the four segment means, the largest window
-        "t1_t4_mean_abs_pct_err": sum(s["mean_ape_pct"] for s in t14) / 4,
-        "t1_t4_max_abs_pct_err": max(s["max_ape_pct"] for s in t14),
+        # T1-T4 over the loads in N4's range, as estimator-test reports them
+        "t1_t4_mean_abs_pct_err": test["T1_T4_mean_ape_pct"],
+        "t1_t4_max_abs_pct_err": test["T1_T4_max_ape_pct"],
         "grid_windows_inside_2std": grid["ramps"]["inside_2std"],
         "grid_reliable_windows": grid["ramps"]["n_reliable_windows"],
         "drawn_windows_inside_2std": grid["random_ramps"]["inside_2std"],
@@ -110,7 +110,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", type=Path, default=ROOT / "benchmarks" / "results" / "truck_rate_seeds.json")
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
-    configured = yaml.safe_load((ROOT / "params.yaml").read_text())
+    configured = load_params(ROOT / "params.yaml")
     configured_rate = configured["preprocess"]["truck"]["rate_hz"]
     args.work.mkdir(parents=True, exist_ok=True)
     prepared = {r: prepared_dir(r, configured_rate, args.work) for r in args.rates}
