@@ -29,7 +29,8 @@ Log sets:
   calibrated on (``train_estimator.calibration``), with other seeds.
 
 RLS methods run on random_pedal and wltc (``rls-vahidi``: the RLS with
-``--rls-variant vahidi``; ``supervised-rls`` with the average over reliable
+``--rls-variant vahidi``; ``rls-pooled``: ``--update pooled``, one fit with a
+constant term over every selected sample of the log; ``supervised-rls`` with the average over reliable
 time its checkpoint carries, ``supervised-rls-latest`` with ``--average-s 0``,
 the latest reliable RLS estimate of thesis figure 4.1), the LSTM on ramps,
 random_ramps and wltc.
@@ -65,11 +66,13 @@ from hdvmass.physics.effects import Effects  # noqa: E402
 from hdvmass.physics.vehicle import VehicleParams  # noqa: E402
 from hdvmass.sensor.simlogs import ramp_logs, random_pedal_logs, random_ramp_logs, wltc_logs  # noqa: E402
 
-TARGET_PCT = {"rls": 3.0, "rls-vahidi": 3.0, "supervised-rls": 3.0, "supervised-rls-latest": 3.0, "lstm": 5.0}
-# a report key: the CLI's --method, and --rls-variant / --average-s where they are not the default
+TARGET_PCT = {"rls": 3.0, "rls-vahidi": 3.0, "rls-pooled": 3.0, "supervised-rls": 3.0, "supervised-rls-latest": 3.0,
+              "lstm": 5.0}
+# a report key: the CLI's --method, and --rls-variant / --update / --average-s where they are not the default
 # (supervised-rls: the average over reliable time the supervisor checkpoint carries; -latest: figure 4.1's
 # update, the latest reliable RLS estimate)
 CLI_METHOD = {"rls-vahidi": ["--method", "rls", "--rls-variant", "vahidi"],
+              "rls-pooled": ["--method", "rls", "--update", "pooled"],
               "supervised-rls-latest": ["--method", "supervised-rls", "--average-s", "0"]}
 
 
@@ -240,6 +243,10 @@ def main(argv: list[str] | None = None) -> int:
                       "wltc": run_method("rls", wltc, tmp_path, None)}
         res["rls-vahidi"] = {"random_pedal": run_method("rls-vahidi", pedal_logs, tmp_path, None),
                              "wltc": run_method("rls-vahidi", wltc, tmp_path, None)}
+        res["rls-pooled"] = {"random_pedal": run_method("rls-pooled", pedal_logs, tmp_path, None),
+                             "random_pedal_exact_torque": run_method("rls-pooled", exact_logs, tmp_path, None,
+                                                                     vehicle=str(exact_vehicle)),
+                             "wltc": run_method("rls-pooled", wltc, tmp_path, None)}
         if supervisor is not None:
             res["supervised-rls"] = {
                 "random_pedal": run_method("supervised-rls", pedal_logs, tmp_path, supervisor),

@@ -4,7 +4,8 @@ Pinned to one core (``sched_setaffinity``), one torch / ONNX Runtime thread.
 Measures, in microseconds per sample (mean over many calls, after warm-up):
 
 * ``RlsStream.update`` for every RLS variant (regressors, selection, RLS,
-  uncertainty: the whole sample), target <= 10 us;
+  uncertainty: the whole sample), target <= 10 us, and with the pooled fit
+  (``RlsSensorConfig.update = "pooled"``) on top of the sliding window;
 * one step of a 2 x 16 LSTM (the thesis estimator) at batch 1: the compiled
   NumPy-weights step, ONNX Runtime on the exported step graph, and
   ``nn.LSTM`` stepped one sample at a time for reference; target <= 30 us;
@@ -42,6 +43,7 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 import yaml  # noqa: E402
 
+from hdvmass.estimation.regressors import RegressorConfig  # noqa: E402
 from hdvmass.learning.checkpoint import Checkpoint  # noqa: E402
 from hdvmass.learning.models import ESTIMATOR_NET, SUPERVISOR_NET, EstimatorNet, SupervisorNet  # noqa: E402
 from hdvmass.learning.normalise import MinMaxNormaliser  # noqa: E402
@@ -134,6 +136,13 @@ def main(argv: list[str] | None = None) -> int:
             s.update(r)  # compile and warm up
         s.reset()
         res["stream_us_per_sample"][f"rls_{variant}"] = round(_per_call_us(s.update, rows[:50000]), 2)
+    # the pooled fit over the selection (RlsSensorConfig.update "pooled", the CLI's --update pooled)
+    pooled_cfg = RlsSensorConfig(update="pooled", regressors=RegressorConfig(exclude_pedal_released=True))
+    s = RlsStream(veh, 100.0, pooled_cfg, ("clutch_engaged", "brake_pct", "grade_rad", "pedal_pct"))
+    for r in rows[:2000]:
+        s.update(r)
+    s.reset()
+    res["stream_us_per_sample"]["rls_sliding_window_pooled"] = round(_per_call_us(s.update, rows[:50000]), 2)
     sup_stream = SupervisedRlsStream(veh, 100.0, sup_ck, SupervisorSettings(10.0, 0.5), cfg0)
     for r in rows[:2000]:
         sup_stream.update(r)
@@ -203,6 +212,8 @@ def main(argv: list[str] | None = None) -> int:
     for variant in ("constant_forgetting", "exponential_resetting", "vahidi"):
         c = RlsSensorConfig(variant=variant)
         res["batch_s"][f"rls_{variant}"] = timed(lambda: rls_trace(check_log(df, veh, rls_required(c)), veh, c))
+    res["batch_s"]["rls_pooled"] = timed(
+        lambda: rls_trace(check_log(df, veh, rls_required(pooled_cfg)), veh, pooled_cfg))
     res["batch_s"]["supervised_rls"] = timed(lambda: supervised_trace(
         check_log(df, veh, rls_required(cfg0) + ["accel_mps2"]), veh, sup_ck, SupervisorSettings(10.0, 0.5), cfg0))
     res["batch_s"]["supervised_rls_all_reliable_average_60s"] = timed(lambda: supervised_trace(

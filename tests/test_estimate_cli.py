@@ -102,6 +102,31 @@ def test_supervised_average_window_from_the_command_line(tmp_path, base_log, mod
     assert "--average-s -3.0: expected a finite number of seconds >= 0" in capsys.readouterr().err
 
 
+def test_pooled_rls_from_the_command_line(tmp_path, base_log, models, capsys):
+    log = tmp_path / "log.parquet"
+    base_log.to_parquet(log)
+    out = tmp_path / "pooled.parquet"
+    assert main(_estimate(log, "--method", "rls", "--update", "pooled", "--out", str(out), "--json")) == 0
+    text = capsys.readouterr().out
+    assert '"update": "pooled"' in text
+    table = pd.read_parquet(out)
+    assert np.isfinite(table[["mass_kg", "mass_std_kg"]].to_numpy()).all()
+    # 60 s of press-and-release driving: near the 9 t truth (the torque gain error sets the floor)
+    assert abs(table["mass_kg"].iloc[-1] - 9000.0) / 9000.0 < 0.08
+    # its std carries the torque gain's 2 % and the unmodelled 1.5 % at least
+    assert table["mass_std_kg"].iloc[-1] >= 0.025 * table["mass_kg"].iloc[-1]
+    assert main(_estimate(log, "--method", "rls", "--update", "pooled")) == 0
+    assert "update          one fit with a constant term over every selected sample" in capsys.readouterr().out
+    assert main(_estimate(log, "--method", "supervised-rls", "--model", str(models / "supervisor.pt"),
+                          "--update", "pooled")) == 2
+    assert "--update pooled with --method supervised-rls: only --method rls has the pooled fit" in capsys.readouterr().err
+    # an unknown rule is argparse's refusal (exit 2, one line), not a traceback
+    with pytest.raises(SystemExit) as exc:
+        main(_estimate(log, "--method", "rls", "--update", "mean"))
+    assert exc.value.code == 2
+    assert "invalid choice: 'mean'" in capsys.readouterr().err
+
+
 def _mutations(df: pd.DataFrame) -> dict[str, tuple[pd.DataFrame, str]]:
     nan_run = df.copy()
     nan_run.loc[100:160, "engine_torque_nm"] = np.nan
@@ -218,7 +243,8 @@ _OPS = st.sampled_from(["drop", "nan", "nan_run", "scale", "shuffle", "dup", "tr
 @settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(ops=st.lists(st.tuples(_OPS, st.sampled_from(COLUMNS), st.integers(0, 10**6), st.floats(0.01, 1000.0)),
                     min_size=1, max_size=3),
-       fmt=st.sampled_from(["parquet", "csv"]), method=st.sampled_from(["rls", "supervised-rls", "lstm"]))
+       fmt=st.sampled_from(["parquet", "csv"]),
+       method=st.sampled_from(["rls", "rls-pooled", "supervised-rls", "lstm"]))
 def test_malformed_logs_never_traceback_nor_nan(tmp_path, base_log, models, capsys, ops, fmt, method):
     df = base_log.iloc[::5].reset_index(drop=True).copy()  # 10 Hz: fast
     for op, col, pos, factor in ops:
@@ -269,7 +295,9 @@ def test_malformed_logs_never_traceback_nor_nan(tmp_path, base_log, models, caps
     if out.exists():
         out.unlink()
     argv = _estimate(log, "--method", method, "--out", str(out))
-    if method != "rls":
+    if method == "rls-pooled":
+        argv = _estimate(log, "--method", "rls", "--update", "pooled", "--out", str(out))
+    elif method != "rls":
         argv += ["--model", str(models / ("supervisor.pt" if method == "supervised-rls" else "estimator_N4.pt"))]
     code = main(argv)  # any exception here is a failure of the property
     captured = capsys.readouterr()

@@ -143,12 +143,17 @@ def write_trace(path: str | os.PathLike[str], table: pd.DataFrame) -> Path:
 
 def estimate_file(log_path: str | os.PathLike[str], vehicle: str, method: str, model: str | None = None,
                   out: str | os.PathLike[str] | None = None, rls_variant: str = "sliding_window",
-                  max_gap_s: float = 0.2, average_s: float | None = None):
+                  max_gap_s: float = 0.2, average_s: float | None = None, update: str = "window"):
     """The virtual sensor over one log file; returns the :class:`~hdvmass.sensor.batch.EstimateTrace`.
+
+    ``update`` (``--method rls`` only): ``"window"``, the RLS's own estimate, or ``"pooled"``, one fit
+    with a constant term over every selected sample since the last long standstill
+    (:mod:`hdvmass.sensor.pooled`).
 
     ``average_s`` (supervised RLS only): seconds of reliable time the estimate averages the RLS over;
     None: the value the supervisor checkpoint carries (the stage's ``supervisor.average_reliable_s``).
     """
+    from hdvmass.estimation.regressors import RegressorConfig
     from hdvmass.sensor import batch
     from hdvmass.sensor.config import RlsSensorConfig
     from hdvmass.sensor.log_check import check_log
@@ -163,6 +168,10 @@ def estimate_file(log_path: str | os.PathLike[str], vehicle: str, method: str, m
             raise ConfigError(f"--average-s {average_s:g}: only --method supervised-rls averages its RLS estimate")
         if not (math.isfinite(average_s) and average_s >= 0):
             raise ConfigError(f"--average-s {average_s}: expected a finite number of seconds >= 0")
+    if update not in ("window", "pooled"):
+        raise ConfigError(f"--update {update!r}: expected 'window' or 'pooled'")
+    if update == "pooled" and method != "rls":
+        raise ConfigError(f"--update pooled with --method {method}: only --method rls has the pooled fit")
     # before any work: a bad --out must not cost the estimate, nor overwrite the log
     _check_out(out_path, keep=Path(log_path))
     veh = load_vehicle(vehicle)
@@ -173,6 +182,11 @@ def estimate_file(log_path: str | os.PathLike[str], vehicle: str, method: str, m
         from hdvmass.sensor.batch import THESIS_RLS
 
         config = replace(THESIS_RLS, variant=rls_variant)
+    elif update == "pooled":
+        # the thesis selection with the accelerator pressed (a retarder may act unseen with it released), no
+        # drive-force selection: the intercept is identified by the spread of phi (RlsSensorConfig)
+        config = RlsSensorConfig(variant=rls_variant, update="pooled",
+                                 regressors=RegressorConfig(exclude_pedal_released=True))
     else:
         # the sensor default: the drive-force selection for the one-parameter variants, none for Vahidi
         config = RlsSensorConfig(variant=rls_variant)
@@ -223,6 +237,8 @@ def format_summary(summary: dict[str, Any]) -> str:
         *([f"update          mean RLS mass over the last {summary['average_s']:g} s of reliable samples"
            if summary["average_s"] > 0 else "update          the latest reliable RLS estimate (thesis figure 4.1)"]
           if "average_s" in summary else []),
+        *([f"update          one fit with a constant term over every selected sample since the last standstill "
+           f"of {summary['standstill_s']:g} s"] if summary.get("update") == "pooled" else []),
         f"reliable        {100 * summary['reliable_share']:.1f} % of the {summary['duration_s']:.0f} s log",
         f"samples         {summary['n_samples']} at {summary.get('rate_hz', float('nan')):g} Hz"
         f", {summary.get('masked_samples', 0)} masked (filled gaps)",
@@ -270,6 +286,10 @@ def add_sensor_commands(sub: argparse._SubParsersAction) -> None:
     es.add_argument("--average-s", type=float, default=None,
                     help="supervised-rls: average the RLS over this many seconds of reliable time "
                          "(default: the supervisor checkpoint's; 0: the latest reliable estimate, thesis figure 4.1)")
+    es.add_argument("--update", default="window", choices=("window", "pooled"),
+                    help="rls: 'window' (default): the RLS's own estimate; 'pooled': one least-squares fit with "
+                         "a constant force term over every selected sample since the last standstill of 2 min "
+                         "(the mass changes only while the vehicle stands)")
     es.add_argument("--json", action="store_true", help="print the summary as JSON")
     ox = sub.add_parser("export-onnx", help="export a checkpoint's one-step function as ONNX")
     ox.add_argument("model", type=Path)
@@ -281,7 +301,7 @@ def run_sensor_command(args: argparse.Namespace) -> int:
     try:
         if args.command == "estimate":
             trace = estimate_file(args.log, args.vehicle, args.method, args.model, args.out, args.rls_variant,
-                                  args.max_gap_s, args.average_s)
+                                  args.max_gap_s, args.average_s, args.update)
             summary = trace.summary()
             print(json.dumps(summary, indent=1) if args.json else format_summary(summary))
             if args.out is not None:

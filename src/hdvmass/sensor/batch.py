@@ -44,6 +44,7 @@ from hdvmass.physics.vehicle import VehicleParams
 from hdvmass.sensor.calibration import RelStdModel
 from hdvmass.sensor.config import RlsSensorConfig
 from hdvmass.sensor.log_check import CheckedLog
+from hdvmass.sensor.pooled import pooled_fit
 from hdvmass.sensor.plausibility import (SUPERVISED_MAX_REL_STD, implausible_mass_note, inside_network_range,
                                          vehicle_mass_plausible)
 
@@ -117,6 +118,7 @@ class RlsCore:
     reliable: np.ndarray
     used: np.ndarray        # the sample entered the RLS (selection criteria, valid, interior, not masked)
     phi_n: np.ndarray       # phi of the used samples, 0 elsewhere
+    y_mps2: np.ndarray      # y of eq. 4.1 at the used samples, 0 elsewhere
     half_window: int
     prior_mass_kg: float
     prior_std_kg: float
@@ -180,22 +182,56 @@ def rls_core(log: CheckedLog, vehicle: VehicleParams, config: RlsSensorConfig = 
     reliable = seen & (stat <= config.reliable_pct / 100.0 * mass)
     prior_mass = float(1.0 / np.clip(r_cfg.theta0[0], r_cfg.mass_range.theta_min_per_kg,
                                      r_cfg.mass_range.theta_max_per_kg))
-    return RlsCore(mass, std, stat, reliable, use, np.where(use, reg.phi_n[0], 0.0), h, prior_mass, prior_std)
+    return RlsCore(mass, std, stat, reliable, use, np.where(use, reg.phi_n[0], 0.0), np.where(use, reg.y_mps2[0], 0.0),
+                   h, prior_mass, prior_std)
 
 
 def rls_trace(log: CheckedLog, vehicle: VehicleParams, config: RlsSensorConfig = RlsSensorConfig()) -> EstimateTrace:
-    """The RLS virtual sensor over ``log`` (method ``rls``)."""
+    """The RLS virtual sensor over ``log`` (method ``rls``; ``config.update`` "pooled": the pooled fit)."""
     c = rls_core(log, vehicle, config)
     h = c.half_window
-    mass = _delay(c.mass_kg, h, c.prior_mass_kg)
-    own = _delay(c.reliable, h, False)
+    info = {"variant": config.variant, "update": config.update, "used_share": float(c.used.mean()),
+            "masked_samples": int(log.masked.sum()), "rate_hz": log.rate_hz, "delay_s": h / log.rate_hz}
+    if config.update == "pooled":
+        mass_j, std_j, stat_j, own_j = pooled_core(log, vehicle, c, config)
+        info.update(standstill_s=config.standstill_s, pooled_min_s=config.pooled_min_s)
+    else:
+        mass_j, std_j, stat_j, own_j = c.mass_kg, c.std_kg, c.std_stat_kg, c.reliable
+    mass = _delay(mass_j, h, c.prior_mass_kg)
+    own = _delay(own_j, h, False)
     reliable = own & vehicle_mass_plausible(mass, vehicle)
-    info = {"variant": config.variant, "used_share": float(c.used.mean()), "masked_samples": int(log.masked.sum()),
-            "rate_hz": log.rate_hz, "delay_s": h / log.rate_hz,
-            "final_mass_std_stat_kg": float(_delay(c.std_stat_kg, h, c.prior_std_kg)[-1])}
+    info["final_mass_std_stat_kg"] = float(_delay(stat_j, h, c.prior_std_kg)[-1])
     if own[-1] and not reliable[-1]:
         info["note"] = implausible_mass_note(float(mass[-1]), vehicle)
-    return EstimateTrace("rls", log.t_s, mass, _delay(c.std_kg, h, c.prior_std_kg), reliable, info=info)
+    return EstimateTrace("rls", log.t_s, mass, _delay(std_j, h, c.prior_std_kg), reliable, info=info)
+
+
+def pooled_std_kg(mass_kg: np.ndarray | float, std_stat_kg: np.ndarray | float, gain_rel_std: float,
+                  model_rel_std: float) -> np.ndarray:
+    """The pooled estimate's std: its own, the torque gain's and the unmodelled part's, in quadrature."""
+    m = np.asarray(mass_kg, dtype=float)
+    return np.sqrt(np.asarray(std_stat_kg, dtype=float) ** 2 + (m * gain_rel_std) ** 2 + (m * model_rel_std) ** 2)
+
+
+def pooled_core(log: CheckedLog, vehicle: VehicleParams, core: RlsCore,
+                config: RlsSensorConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(mass, std, statistical std, reliable) at the regressor samples from the pooled fit over the RLS's
+    selected samples (:mod:`hdvmass.sensor.pooled`): held between valid fits, the prior before the first.
+    ``reliable``: the current fit is valid and its own std within ``config.reliable_pct`` of the mass."""
+    rate = log.rate_hz
+    fit = pooled_fit(core.phi_n, core.y_mps2, core.used, log.signals["speed_mps"], rate, config.standstill_s,
+                     average_samples(config.pooled_min_s, rate), config.correlation_samples(rate))
+    std = pooled_std_kg(fit.mass_kg, fit.std_stat_kg, config.gain_std(vehicle), config.model_rel_std)
+    t = np.arange(fit.valid.size)
+    last = np.maximum.accumulate(np.where(fit.valid, t, -1))
+    at = np.maximum(last, 0)
+    held = last >= 0
+    mass = np.where(held, fit.mass_kg[at], core.prior_mass_kg)
+    stat = np.where(held, fit.std_stat_kg[at], core.prior_std_kg)
+    std = np.where(held, std[at], core.prior_std_kg)
+    # after a long standstill the held mass may be another load's: reliable again once the new fit is valid
+    current = held & (np.cumsum(fit.restart)[at] == np.cumsum(fit.restart))
+    return mass, std, stat, current & (stat <= config.reliable_pct / 100.0 * mass)
 
 
 # The RLS a supervisor was trained on: the rls_label stage's, i.e. the thesis criteria plus the

@@ -53,6 +53,7 @@ from hdvmass.sensor import rls_kernel as K
 
 # RlsSensorConfig.min_net_force_n of the one-parameter variants
 DRIVE_FORCE_N = 2000.0
+UPDATES = ("window", "pooled")  # RlsSensorConfig.update
 
 __all__ = ["RlsSensorConfig", "derivative_window_samples", "default_criteria"]
 
@@ -93,7 +94,17 @@ class RlsSensorConfig:
         slope (errors-in-variables attenuation, the mass reads high). On 20
         press-and-release runs of 900 s the final error went from +38 %
         mean (std 39 %) with the selection to +2.3 % (std 0.24 %) without,
-        torque gain removed; the combination is refused.
+        torque gain removed; the combination is refused. The pooled update
+        (below) fits the same intercept and takes the same ``"auto"``: None.
+    update: ``"window"``: the estimate is the RLS's (the sliding window's by
+        default). ``"pooled"``: one least-squares fit of y = phi / m + theta_2
+        over every selected sample since the last standstill of ``standstill_s``
+        (:mod:`hdvmass.sensor.pooled`), adopted once it holds ``pooled_min_s``
+        of them; its std adds ``model_rel_std`` of the mass, in quadrature with
+        the fit's own and the torque gain's, for what the fit does not model:
+        on the simulator's logs the driven wheels' slip, which the wheel-speed
+        signal carries, left a -1.1 to -2.2 % bias
+        (benchmarks/pooled_bias_sources.py, docs/virtual_load_sensor.md).
     """
 
     variant: str = "sliding_window"
@@ -110,13 +121,20 @@ class RlsSensorConfig:
     reliable_pct: float = 3.0
     prior_std_kg: float | None = None
     min_net_force_n: float | None | Literal["auto"] = "auto"
+    update: str = "window"
+    standstill_s: float = 120.0   # loading takes minutes; a stop at a traffic light is shorter
+    pooled_min_s: float = 5.0
+    model_rel_std: float = 0.015
 
     def __post_init__(self) -> None:
         if self.variant not in VARIANTS:
             raise ConfigError(f"rls variant = {self.variant!r}: expected one of {list(VARIANTS)}")
+        if self.update not in UPDATES:
+            raise ConfigError(f"RlsSensorConfig.update = {self.update!r}: expected one of {list(UPDATES)}")
         if isinstance(self.min_net_force_n, str) and self.min_net_force_n == "auto":
-            object.__setattr__(self, "min_net_force_n", None if self.variant == "vahidi" else DRIVE_FORCE_N)
-        for name in ("window_s", "regularisation", "theta0_per_kg", "reliable_pct"):
+            intercept = self.variant == "vahidi" or self.update == "pooled"
+            object.__setattr__(self, "min_net_force_n", None if intercept else DRIVE_FORCE_N)
+        for name in ("window_s", "regularisation", "theta0_per_kg", "reliable_pct", "standstill_s", "pooled_min_s"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
                 raise ConfigError(f"RlsSensorConfig.{name} = {v!r}: expected a number > 0")
@@ -134,6 +152,9 @@ class RlsSensorConfig:
         g = self.torque_gain_std
         if g is not None and (not isinstance(g, (int, float)) or not 0 <= g < 0.5):
             raise ConfigError(f"RlsSensorConfig.torque_gain_std = {g!r}: expected None or 0 <= g < 0.5")
+        r = self.model_rel_std
+        if isinstance(r, bool) or not isinstance(r, (int, float)) or not 0 <= r < 0.5:
+            raise ConfigError(f"RlsSensorConfig.model_rel_std = {r!r}: expected 0 <= fraction < 0.5")
 
     @classmethod
     def from_params(cls, rls_params: dict[str, Any], **overrides: Any) -> RlsSensorConfig:

@@ -44,8 +44,8 @@ N_RAW = 11
 
 # state slots
 (S_K, S_FED, S_TH, S_P, S_SUM0, S_SUM1, S_CMP0, S_CMP1, S_TH2, S_P2, S_RES, S_NRES,
- S_STD_STAT, S_SEEN, S_LAST_USABLE) = range(15)
-N_ST = 15
+ S_STD_STAT, S_SEEN, S_LAST_USABLE, S_PHI, S_Y) = range(17)
+N_ST = 17
 
 # config slots
 (C_VARIANT, C_H, C_NW, C_R, C_TH0, C_W, C_LAM, C_PMAX, C_RESET, C_LAM2, C_R2, C_TH20, C_PMAX2,
@@ -259,6 +259,9 @@ def step(st: np.ndarray, raw: np.ndarray, ring: np.ndarray, cfg: np.ndarray, tab
             st[S_STD_STAT] = m * m * math.sqrt(var_th)
             st[S_SEEN] = 1.0
         st[S_LAST_USABLE] = 1.0 if usable else 0.0
+        # eq. 4.1's phi and y of sample j (0 when not used), for the pooled fit (hdvmass.sensor.pooled)
+        st[S_PHI] = phi
+        st[S_Y] = y
     theta = min(max(st[S_TH], cfg[C_THMIN]), cfg[C_THMAX])
     m = 1.0 / theta
     if st[S_SEEN] == 0.0:

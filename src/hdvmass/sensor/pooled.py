@@ -1,0 +1,156 @@
+"""The RLS sensor's pooled update (``--method rls --update pooled``): one least-squares fit with a constant
+term over every selected sample since the vehicle last stood long enough to be loaded.
+
+Why. The sliding-window RLS (eq. 4.1) sees two minutes of driving at a time,
+and a constant error in the force balance - the ECU torque's offset
+(``sensors.engine_torque_nm.bias_std``), a rolling-resistance coefficient that
+is not the modelled one - enters the one-parameter fit y = phi / m as a mass
+error that no averaging of its estimates removes: on simulated
+press-and-release logs the one-parameter fit over a whole log still spread by
+1.07 % once the torque gain was taken out, against 0.25 % with the constant
+term (benchmarks/pooled_bias_sources.py). A second, constant parameter takes
+it up (the same idea as the grade parameter of Vahidi et al. 2005, with the
+grade here known from the map):
+
+    y_j = theta_1 phi_j + theta_2,    theta_1 = 1 / m,
+
+with phi and y of eq. 4.1, theta_2 [m/s^2] the constant force error per unit
+mass. The mass of a truck changes only while it stands (loading), so the fit
+pools every selected sample of a drive; a standstill of at least
+``standstill_s`` starts a new fit. Pooling needs the spread of phi that
+identifies the constant term: the sensor runs it on the thesis selection with
+the accelerator pressed and without the drive-force selection
+(``RlsSensorConfig.min_net_force_n``).
+
+    S = sum over the pooled samples of [1, phi, phi^2, y, phi y, y^2]
+    D = S_1 S_pp - S_p^2
+    theta_1 = (S_1 S_py - S_p S_y) / D,   theta_2 = (S_pp S_y - S_p S_py) / D
+    RSS = S_yy - theta_1 S_py - theta_2 S_y,   sigma^2 = RSS / (n - 2)
+    Var(theta_1) = sigma^2 S_1 / D * c     (c: samples per independent residual)
+
+The streaming path (:class:`PooledFit`) adds the same sums one sample at a
+time; :func:`pooled_fit` is the batch form over a whole log.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+# below this speed the vehicle stands (m/s); a standstill of standstill_s may have changed the load
+STANDSTILL_MPS = 0.5
+# phi enters the sums in units of PHI_SCALE_N (about 1 at truck forces), which keeps S_1 S_pp - S_p^2 well
+# away from the cancellation of adding 1e9 N^2 terms
+PHI_SCALE_N = 1.0e4
+N_SUMS = 6  # 1, phi, phi^2, y, phi y, y^2 (PooledFit keeps them in this order)
+
+
+@dataclass(frozen=True)
+class PooledFitResult:
+    """At every regressor sample j, shaped (T,): the fit over the pooled samples up to j."""
+
+    mass_kg: np.ndarray       # 1 / theta_1 where ``valid``, NaN elsewhere
+    std_stat_kg: np.ndarray   # m^2 sqrt(Var(theta_1)) where ``valid``, NaN elsewhere
+    valid: np.ndarray         # enough pooled samples in the current fit, a positive theta_1
+    restart: np.ndarray       # a standstill of standstill_s completes here: the fit starts again
+
+
+def _solve(s: np.ndarray, min_samples: int, corr_samples: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(mass_kg, std_stat_kg, valid) from sums ``s`` (..., 6) of the scaled samples."""
+    s1, sp, spp, sy, spy, syy = (s[..., i] for i in range(N_SUMS))
+    d = s1 * spp - sp * sp
+    with np.errstate(invalid="ignore", divide="ignore"):
+        th1 = (s1 * spy - sp * sy) / d
+        th2 = (spp * sy - sp * spy) / d
+        rss = np.maximum(syy - th1 * spy - th2 * sy, 0.0)
+        var1 = rss / (s1 - 2.0) * s1 / d * corr_samples
+        valid = (s1 >= max(min_samples, 3)) & (d > 0.0) & (th1 > 0.0) & np.isfinite(var1)
+        # theta_1 is per PHI_SCALE_N: m = PHI_SCALE_N / theta_1, dm/dtheta_1 = -m^2 / PHI_SCALE_N
+        mass = np.where(valid, PHI_SCALE_N / th1, np.nan)
+        std = np.where(valid, mass * mass / PHI_SCALE_N * np.sqrt(var1), np.nan)
+    return mass, std, valid
+
+
+def _standstill_samples(standstill_s: float, rate_hz: float) -> int:
+    if not (isinstance(standstill_s, (int, float)) and math.isfinite(standstill_s) and standstill_s > 0):
+        raise ValueError(f"standstill_s = {standstill_s!r}: expected a number of seconds > 0")
+    return max(1, int(round(standstill_s * rate_hz)))
+
+
+def pooled_fit(phi_n: np.ndarray, y_mps2: np.ndarray, pooled: np.ndarray, speed_mps: np.ndarray, rate_hz: float,
+               standstill_s: float, min_samples: int, corr_samples: float) -> PooledFitResult:
+    """The pooled fit at every sample of one log; arrays (T,) at the regressor samples.
+
+    ``pooled``: the samples that enter the fit (the RLS's selection).
+    """
+    phi = np.asarray(phi_n, dtype=float)
+    y = np.asarray(y_mps2, dtype=float)
+    sel = np.asarray(pooled, dtype=bool)
+    n_still = _standstill_samples(standstill_s, rate_hz)
+    # a long standstill completes at the n_still-th stopped sample in a row
+    stopped = np.asarray(speed_mps, dtype=float) < STANDSTILL_MPS
+    t = np.arange(stopped.size)
+    run_start = np.maximum.accumulate(np.where(~stopped, t + 1, 0))  # first sample of the current stop run
+    long_end = stopped & (t - run_start + 1 == n_still)
+    segment = np.cumsum(long_end)
+    p = np.where(sel, phi / PHI_SCALE_N, 0.0)
+    yy = np.where(sel, y, 0.0)
+    terms = np.stack([sel.astype(float), p, p * p, yy, p * yy, yy * yy], axis=-1)
+    cum = np.cumsum(terms, axis=0)
+    # each fit starts from the sums at the completion of its standstill (no sample is pooled while stopped)
+    ends = np.flatnonzero(long_end)
+    base = np.zeros((segment.max() + 1, N_SUMS))
+    base[1:] = cum[ends]
+    sums = cum - base[segment]
+    mass, std, valid = _solve(sums, min_samples, corr_samples)
+    return PooledFitResult(mass, std, valid, long_end)
+
+
+class PooledFit:
+    """:func:`pooled_fit`, one regressor sample at a time (the streaming RLS sensor). Plain floats, not
+    arrays: a NumPy call per sample would cost more than the RLS update itself."""
+
+    def __init__(self, rate_hz: float, standstill_s: float, min_samples: int, corr_samples: float) -> None:
+        self.n_still = _standstill_samples(standstill_s, rate_hz)
+        self.min_samples = max(int(min_samples), 3)
+        self.corr_samples = float(corr_samples)
+        self.reset()
+
+    def reset(self) -> None:
+        self.s1 = self.sp = self.spp = self.sy = self.spy = self.syy = 0.0
+        self.stopped_run = 0
+
+    def update(self, phi_n: float, y_mps2: float, pooled: bool, speed_mps: float) -> tuple[float, float, bool, bool]:
+        """Add one sample; returns (mass_kg, std_stat_kg, valid, restart) after it (NaN, NaN when not valid)."""
+        restart = False
+        if speed_mps < STANDSTILL_MPS:
+            self.stopped_run += 1
+            if self.stopped_run == self.n_still:
+                self.reset()
+                self.stopped_run = self.n_still
+                restart = True
+        else:
+            self.stopped_run = 0
+        if pooled:
+            p = phi_n / PHI_SCALE_N
+            self.s1 += 1.0
+            self.sp += p
+            self.spp += p * p
+            self.sy += y_mps2
+            self.spy += p * y_mps2
+            self.syy += y_mps2 * y_mps2
+        # the same expressions as _solve
+        s1, sp, spp, sy, spy = self.s1, self.sp, self.spp, self.sy, self.spy
+        d = s1 * spp - sp * sp
+        if s1 < self.min_samples or not d > 0.0:
+            return math.nan, math.nan, False, restart
+        th1 = (s1 * spy - sp * sy) / d
+        th2 = (spp * sy - sp * spy) / d
+        rss = max(self.syy - th1 * spy - th2 * sy, 0.0)
+        var1 = rss / (s1 - 2.0) * s1 / d * self.corr_samples
+        if not th1 > 0.0 or not math.isfinite(var1):
+            return math.nan, math.nan, False, restart
+        mass = PHI_SCALE_N / th1
+        return mass, mass * mass / PHI_SCALE_N * math.sqrt(var1), True, restart
