@@ -119,7 +119,8 @@ def test_pooled_rls_from_the_command_line(tmp_path, base_log, models, capsys):
     assert "update          one fit with a constant term over every selected sample" in capsys.readouterr().out
     assert main(_estimate(log, "--method", "supervised-rls", "--model", str(models / "supervisor.pt"),
                           "--update", "pooled")) == 2
-    assert "--update pooled with --method supervised-rls: only --method rls has the pooled fit" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "--update pooled with --method supervised-rls: only --method rls has the pooled fit" in err
     # an unknown rule is argparse's refusal (exit 2, one line), not a traceback
     with pytest.raises(SystemExit) as exc:
         main(_estimate(log, "--method", "rls", "--update", "mean"))

@@ -10,7 +10,7 @@ from hdvmass.physics.effects import Effects
 from hdvmass.sensor.batch import rls_core, rls_required, rls_trace
 from hdvmass.sensor.config import RlsSensorConfig
 from hdvmass.sensor.log_check import check_log
-from hdvmass.sensor.pooled import PooledFit, pooled_fit
+from hdvmass.sensor.pooled import pooled_fit
 from hdvmass.sensor.simlogs import random_pedal_logs
 from hdvmass.sensor.streaming import RlsStream, run_stream
 
@@ -66,15 +66,8 @@ def test_a_long_standstill_restarts_the_fit_a_short_one_does_not():
     fresh = pooled_fit(phi, y, sel, speed, 100.0, 2.0, 50, 1.0).mass_kg[-1]
     assert fresh == pytest.approx(11000.0, rel=2e-3)
     assert 8500.0 < mixed < 10500.0
-    # the stream gives the same at every sample
-    stream = PooledFit(100.0, 2.0, 50, 1.0)
-    out = np.array([stream.update(p, yy, s, v)[:3] for p, yy, s, v in zip(phi, y, sel, speed)])
-    ref = pooled_fit(phi, y, sel, speed, 100.0, 2.0, 50, 1.0)
-    np.testing.assert_array_equal(out[:, 2].astype(bool), ref.valid)
-    np.testing.assert_allclose(out[ref.valid, 0], ref.mass_kg[ref.valid], rtol=1e-9)
-    np.testing.assert_allclose(out[ref.valid, 1], ref.std_stat_kg[ref.valid], rtol=1e-6)
     with pytest.raises(ValueError, match=r"standstill_s = 0: expected a number of seconds > 0"):
-        PooledFit(100.0, 0, 50, 1.0)
+        pooled_fit(phi, y, sel, speed, 100.0, 0, 50, 1.0)
 
 
 def test_pooled_sensor_stream_equals_batch(truck):

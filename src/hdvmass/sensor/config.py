@@ -48,8 +48,10 @@ from hdvmass.estimation.regressors import (
     derivative_window_samples,
     torque_shift_samples,
 )
+from hdvmass.estimation.supervised import average_samples
 from hdvmass.physics.vehicle import VehicleParams
 from hdvmass.sensor import rls_kernel as K
+from hdvmass.sensor.pooled import PHI_SCALE_N, STANDSTILL_MPS, standstill_samples
 
 # RlsSensorConfig.min_net_force_n of the one-parameter variants
 DRIVE_FORCE_N = 2000.0
@@ -262,6 +264,13 @@ class RlsSensorConfig:
         cfg[K.C_N_GEARS] = n_gears
         cfg[K.C_MIN_PHI] = -np.inf if self.min_net_force_n is None else float(self.min_net_force_n)
         cfg[K.C_EXCL_PEDAL] = float(getattr(self.regressors, "exclude_pedal_released", False))
+        cfg[K.C_POOLED] = float(self.update == "pooled")
+        if self.update == "pooled":
+            cfg[K.C_NSTILL] = standstill_samples(self.standstill_s, rate_hz)
+            cfg[K.C_PMIN] = max(average_samples(self.pooled_min_s, rate_hz), 3)
+            cfg[K.C_MODEL] = self.model_rel_std
+            cfg[K.C_STILL_V] = STANDSTILL_MPS
+            cfg[K.C_PHI_SCALE] = PHI_SCALE_N
         gears = np.arange(1, n_gears + 1)
         d = vehicle.driveline
         tab = np.stack([vehicle.total_ratio(gears), vehicle.equivalent_inertia_kgm2(gears),

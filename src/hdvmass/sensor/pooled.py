@@ -28,8 +28,9 @@ the accelerator pressed and without the drive-force selection
     RSS = S_yy - theta_1 S_py - theta_2 S_y,   sigma^2 = RSS / (n - 2)
     Var(theta_1) = sigma^2 S_1 / D * c     (c: samples per independent residual)
 
-The streaming path (:class:`PooledFit`) adds the same sums one sample at a
-time; :func:`pooled_fit` is the batch form over a whole log.
+:func:`pooled_fit` is the batch form over a whole log; the streaming RLS
+(``hdvmass.sensor.streaming.RlsStream``) adds the same sums one sample at a
+time in its compiled kernel (``hdvmass.sensor.rls_kernel._pooled_step``).
 """
 
 from __future__ import annotations
@@ -44,7 +45,7 @@ STANDSTILL_MPS = 0.5
 # phi enters the sums in units of PHI_SCALE_N (about 1 at truck forces), which keeps S_1 S_pp - S_p^2 well
 # away from the cancellation of adding 1e9 N^2 terms
 PHI_SCALE_N = 1.0e4
-N_SUMS = 6  # 1, phi, phi^2, y, phi y, y^2 (PooledFit keeps them in this order)
+N_SUMS = 6  # 1, phi, phi^2, y, phi y, y^2 (the kernel's S_PS1 .. S_PSYY, in this order)
 
 
 @dataclass(frozen=True)
@@ -73,7 +74,7 @@ def _solve(s: np.ndarray, min_samples: int, corr_samples: float) -> tuple[np.nda
     return mass, std, valid
 
 
-def _standstill_samples(standstill_s: float, rate_hz: float) -> int:
+def standstill_samples(standstill_s: float, rate_hz: float) -> int:
     if not (isinstance(standstill_s, (int, float)) and math.isfinite(standstill_s) and standstill_s > 0):
         raise ValueError(f"standstill_s = {standstill_s!r}: expected a number of seconds > 0")
     return max(1, int(round(standstill_s * rate_hz)))
@@ -88,7 +89,7 @@ def pooled_fit(phi_n: np.ndarray, y_mps2: np.ndarray, pooled: np.ndarray, speed_
     phi = np.asarray(phi_n, dtype=float)
     y = np.asarray(y_mps2, dtype=float)
     sel = np.asarray(pooled, dtype=bool)
-    n_still = _standstill_samples(standstill_s, rate_hz)
+    n_still = standstill_samples(standstill_s, rate_hz)
     # a long standstill completes at the n_still-th stopped sample in a row
     stopped = np.asarray(speed_mps, dtype=float) < STANDSTILL_MPS
     t = np.arange(stopped.size)
@@ -106,51 +107,3 @@ def pooled_fit(phi_n: np.ndarray, y_mps2: np.ndarray, pooled: np.ndarray, speed_
     sums = cum - base[segment]
     mass, std, valid = _solve(sums, min_samples, corr_samples)
     return PooledFitResult(mass, std, valid, long_end)
-
-
-class PooledFit:
-    """:func:`pooled_fit`, one regressor sample at a time (the streaming RLS sensor). Plain floats, not
-    arrays: a NumPy call per sample would cost more than the RLS update itself."""
-
-    def __init__(self, rate_hz: float, standstill_s: float, min_samples: int, corr_samples: float) -> None:
-        self.n_still = _standstill_samples(standstill_s, rate_hz)
-        self.min_samples = max(int(min_samples), 3)
-        self.corr_samples = float(corr_samples)
-        self.reset()
-
-    def reset(self) -> None:
-        self.s1 = self.sp = self.spp = self.sy = self.spy = self.syy = 0.0
-        self.stopped_run = 0
-
-    def update(self, phi_n: float, y_mps2: float, pooled: bool, speed_mps: float) -> tuple[float, float, bool, bool]:
-        """Add one sample; returns (mass_kg, std_stat_kg, valid, restart) after it (NaN, NaN when not valid)."""
-        restart = False
-        if speed_mps < STANDSTILL_MPS:
-            self.stopped_run += 1
-            if self.stopped_run == self.n_still:
-                self.reset()
-                self.stopped_run = self.n_still
-                restart = True
-        else:
-            self.stopped_run = 0
-        if pooled:
-            p = phi_n / PHI_SCALE_N
-            self.s1 += 1.0
-            self.sp += p
-            self.spp += p * p
-            self.sy += y_mps2
-            self.spy += p * y_mps2
-            self.syy += y_mps2 * y_mps2
-        # the same expressions as _solve
-        s1, sp, spp, sy, spy = self.s1, self.sp, self.spp, self.sy, self.spy
-        d = s1 * spp - sp * sp
-        if s1 < self.min_samples or not d > 0.0:
-            return math.nan, math.nan, False, restart
-        th1 = (s1 * spy - sp * sy) / d
-        th2 = (spp * sy - sp * spy) / d
-        rss = max(self.syy - th1 * spy - th2 * sy, 0.0)
-        var1 = rss / (s1 - 2.0) * s1 / d * self.corr_samples
-        if not th1 > 0.0 or not math.isfinite(var1):
-            return math.nan, math.nan, False, restart
-        mass = PHI_SCALE_N / th1
-        return mass, mass * mass / PHI_SCALE_N * math.sqrt(var1), True, restart

@@ -44,16 +44,21 @@ N_RAW = 11
 
 # state slots
 (S_K, S_FED, S_TH, S_P, S_SUM0, S_SUM1, S_CMP0, S_CMP1, S_TH2, S_P2, S_RES, S_NRES,
- S_STD_STAT, S_SEEN, S_LAST_USABLE, S_PHI, S_Y) = range(17)
-N_ST = 17
+ S_STD_STAT, S_SEEN, S_LAST_USABLE,
+ # the pooled fit (hdvmass.sensor.pooled): its sums, the stopped samples in a row, the held estimate
+ S_PS1, S_PSP, S_PSPP, S_PSY, S_PSPY, S_PSYY, S_STOPPED, S_PMASS, S_PSTAT, S_PSEEN, S_PCURRENT) = range(26)
+N_ST = 26
 
 # config slots
 (C_VARIANT, C_H, C_NW, C_R, C_TH0, C_W, C_LAM, C_PMAX, C_RESET, C_LAM2, C_R2, C_TH20, C_PMAX2,
  C_THMIN, C_THMAX, C_LAMRES, C_CORR, C_GAIN, C_PRIOR_STD, C_REL, C_KAERO, C_MU, C_R_WHEEL,
  C_EFF, C_ACC_SRC, C_USE_WIND, C_HAS_CLUTCH, C_HAS_BRAKE, C_CRIT_GEAR, C_V_LO, C_V_HI,
  C_CRIT_CLUTCH, C_CRIT_BRAKE, C_N_GEARS, C_MIN_PHI, C_EXCL_PEDAL, C_MU_SLOPE, C_V_REF, C_TQ_SHIFT,
- C_TQ_FRAC) = range(40)
-N_CFG = 40
+ C_TQ_FRAC,
+ # the pooled fit: on (1) or off (0), standstill samples, minimum samples, unmodelled relative std,
+ # standstill speed, phi's scale
+ C_POOLED, C_NSTILL, C_PMIN, C_MODEL, C_STILL_V, C_PHI_SCALE) = range(46)
+N_CFG = 46
 
 SLIDING_WINDOW, CONSTANT_FORGETTING, EXPONENTIAL_RESETTING, VAHIDI = 0, 1, 2, 3
 from hdvmass.physics.vehicle import G_MPS2  # noqa: E402  (the regressors' gravity)
@@ -149,6 +154,45 @@ def _rls_step(st: np.ndarray, ring: np.ndarray, cfg: np.ndarray, phi: float, y: 
     st[S_P] = min(pl1 * (den - a1) / den, cfg[C_PMAX])
     st[S_P2] = min(pl2 * (den - a2) / den, cfg[C_PMAX2])
     return st[S_P], False
+
+
+@njit(cache=True)
+def _pooled_step(st: np.ndarray, cfg: np.ndarray, phi: float, y: float, usable: bool, speed: float) -> None:
+    """The pooled fit after regressor sample j, as hdvmass.sensor.pooled.pooled_fit and
+    hdvmass.sensor.batch.pooled_core: the sums restart when a standstill reaches C_NSTILL samples; the estimate
+    holds the last valid fit; "current" falls at a restart and rises with the next valid fit."""
+    if speed < cfg[C_STILL_V]:
+        st[S_STOPPED] += 1.0
+        if st[S_STOPPED] == cfg[C_NSTILL]:
+            for i in range(S_PS1, S_PSYY + 1):
+                st[i] = 0.0
+            st[S_PCURRENT] = 0.0
+    else:
+        st[S_STOPPED] = 0.0
+    if usable:
+        p = phi / cfg[C_PHI_SCALE]
+        st[S_PS1] += 1.0
+        st[S_PSP] += p
+        st[S_PSPP] += p * p
+        st[S_PSY] += y
+        st[S_PSPY] += p * y
+        st[S_PSYY] += y * y
+    s1, sp, spp, sy, spy = st[S_PS1], st[S_PSP], st[S_PSPP], st[S_PSY], st[S_PSPY]
+    d = s1 * spp - sp * sp
+    if s1 < cfg[C_PMIN] or not d > 0.0:
+        return
+    # the expressions of hdvmass.sensor.pooled._solve
+    th1 = (s1 * spy - sp * sy) / d
+    th2 = (spp * sy - sp * spy) / d
+    rss = max(st[S_PSYY] - th1 * spy - th2 * sy, 0.0)
+    var1 = rss / (s1 - 2.0) * s1 / d * cfg[C_CORR]
+    if not th1 > 0.0 or not math.isfinite(var1):
+        return
+    m = cfg[C_PHI_SCALE] / th1
+    st[S_PMASS] = m
+    st[S_PSTAT] = m * m / cfg[C_PHI_SCALE] * math.sqrt(var1)
+    st[S_PSEEN] = 1.0
+    st[S_PCURRENT] = 1.0
 
 
 @njit(cache=True)
@@ -259,9 +303,16 @@ def step(st: np.ndarray, raw: np.ndarray, ring: np.ndarray, cfg: np.ndarray, tab
             st[S_STD_STAT] = m * m * math.sqrt(var_th)
             st[S_SEEN] = 1.0
         st[S_LAST_USABLE] = 1.0 if usable else 0.0
-        # eq. 4.1's phi and y of sample j (0 when not used), for the pooled fit (hdvmass.sensor.pooled)
-        st[S_PHI] = phi
-        st[S_Y] = y
+        if cfg[C_POOLED] != 0.0:
+            _pooled_step(st, cfg, phi, y, usable, raw[j_slot, R_SPEED])
+    if cfg[C_POOLED] != 0.0:
+        if st[S_PSEEN] == 0.0:
+            theta0 = min(max(cfg[C_TH0], cfg[C_THMIN]), cfg[C_THMAX])
+            return 1.0 / theta0, cfg[C_PRIOR_STD], cfg[C_PRIOR_STD], False
+        m = st[S_PMASS]
+        s_stat = st[S_PSTAT]
+        std = math.sqrt(s_stat * s_stat + (m * cfg[C_GAIN]) ** 2 + (m * cfg[C_MODEL]) ** 2)
+        return m, std, s_stat, st[S_PCURRENT] != 0.0 and s_stat <= cfg[C_REL] * m
     theta = min(max(st[S_TH], cfg[C_THMIN]), cfg[C_THMAX])
     m = 1.0 / theta
     if st[S_SEEN] == 0.0:

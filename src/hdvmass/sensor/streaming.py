@@ -55,10 +55,9 @@ from hdvmass.learning.checkpoint import Checkpoint
 from hdvmass.physics.vehicle import VehicleParams
 from hdvmass.sensor import rls_kernel as K
 from hdvmass.sensor.batch import (THESIS_RLS, LearnedSettings, SupervisorSettings, learned_prior_std_kg,
-                                  learned_range_kg, pooled_std_kg, rls_required)
+                                  learned_range_kg, rls_required)
 from hdvmass.sensor.config import OMEGA_PER_RPM, RlsSensorConfig
 from hdvmass.sensor.plausibility import SUPERVISED_MAX_REL_STD, inside_network_range, vehicle_mass_plausible
-from hdvmass.sensor.pooled import PooledFit
 from hdvmass.sensor.recurrent_step import RecurrentStep
 
 __all__ = ["Estimate", "LearnedStream", "RlsStream", "StreamingEstimator", "SupervisedRlsStream", "run_stream"]
@@ -117,10 +116,6 @@ class RlsStream:
         self._st = np.zeros(K.N_ST)
         self._sample = np.zeros(K.N_RAW)
         self._last = np.zeros(K.N_RAW)
-        self._pooled = (PooledFit(self.rate_hz, config.standstill_s, average_samples(config.pooled_min_s, self.rate_hz),
-                                  config.correlation_samples(self.rate_hz)) if config.update == "pooled" else None)
-        self._gain_std = config.gain_std(vehicle)
-        self._prior_mass = 1.0 / min(max(self._cfg[K.C_TH0], self._cfg[K.C_THMIN]), self._cfg[K.C_THMAX])
         self.reset()
 
     def reset(self) -> None:
@@ -130,10 +125,6 @@ class RlsStream:
         self._last[:] = 0.0
         self._last[K.R_CLUTCH] = 1.0
         self._started = False
-        if self._pooled is not None:
-            self._pooled.reset()
-            # the pooled estimate: mass, std, statistical std, whether the current fit has been valid
-            self._fit = (self._prior_mass, float(self._cfg[K.C_PRIOR_STD]), float(self._cfg[K.C_PRIOR_STD]), False)
 
     # the channels of the raw sample vector, in kernel order
     def _fill(self, sample: Mapping[str, float]) -> None:
@@ -167,27 +158,7 @@ class RlsStream:
     def update(self, sample: Mapping[str, float]) -> Estimate:
         self._fill(sample)
         m, std, _, rel = K.step(self._st, self._raw, self._ring, self._cfg, self._tab, self._coef, self._sample)
-        if self._pooled is not None:
-            m, std, rel = self._pooled_step()
         return Estimate(m, std, bool(rel and vehicle_mass_plausible(m, self.vehicle)))
-
-    def _pooled_step(self) -> tuple[float, float, bool]:
-        """The pooled fit (RlsSensorConfig.update "pooled") after the regressor sample just processed, as
-        hdvmass.sensor.batch.pooled_core: held between valid fits, reliable while the current one is valid."""
-        k = int(self._st[K.S_K]) - 1
-        h = self.half_window
-        if k >= h:
-            speed = self._raw[(k - h) % self._raw.shape[0], K.R_SPEED]
-            used = self._st[K.S_LAST_USABLE] != 0.0
-            mass, stat, valid, restart = self._pooled.update(self._st[K.S_PHI] if used else 0.0,
-                                                             self._st[K.S_Y] if used else 0.0, used, speed)
-            if valid:
-                std = float(pooled_std_kg(mass, stat, self._gain_std, self.config.model_rel_std))
-                self._fit = (mass, std, stat, True)
-            elif restart:
-                self._fit = (*self._fit[:3], False)
-        mass, std, stat, current = self._fit
-        return mass, std, current and stat <= self.config.reliable_pct / 100.0 * mass
 
     def update_detail(self, sample: Mapping[str, float]) -> tuple[Estimate, float, bool]:
         """As :meth:`update`, plus (mass of the last regressor sample, whether that sample was used)."""
