@@ -153,7 +153,6 @@ def estimate_file(log_path: str | os.PathLike[str], vehicle: str, method: str, m
     ``average_s`` (supervised RLS only): seconds of reliable time the estimate averages the RLS over;
     None: the value the supervisor checkpoint carries (the stage's ``supervisor.average_reliable_s``).
     """
-    from hdvmass.estimation.regressors import RegressorConfig
     from hdvmass.sensor import batch
     from hdvmass.sensor.config import RlsSensorConfig
     from hdvmass.sensor.log_check import check_log
@@ -175,18 +174,13 @@ def estimate_file(log_path: str | os.PathLike[str], vehicle: str, method: str, m
     # before any work: a bad --out must not cost the estimate, nor overwrite the log
     _check_out(out_path, keep=Path(log_path))
     veh = load_vehicle(vehicle)
-    # the supervised RLS runs the RLS its supervisor was trained on (see hdvmass.sensor.batch.THESIS_RLS)
-    if method == "supervised-rls":
+    # the supervised RLS runs the RLS its supervisor was trained on (see hdvmass.sensor.batch.THESIS_RLS); the
+    # pooled fit the same selection: the accelerator pressed (a retarder may act unseen with it released), no
+    # drive-force selection (the intercept is identified by the spread of phi, RlsSensorConfig)
+    if method == "supervised-rls" or update == "pooled":
         from dataclasses import replace
 
-        from hdvmass.sensor.batch import THESIS_RLS
-
-        config = replace(THESIS_RLS, variant=rls_variant)
-    elif update == "pooled":
-        # the thesis selection with the accelerator pressed (a retarder may act unseen with it released), no
-        # drive-force selection: the intercept is identified by the spread of phi (RlsSensorConfig)
-        config = RlsSensorConfig(variant=rls_variant, update="pooled",
-                                 regressors=RegressorConfig(exclude_pedal_released=True))
+        config = replace(batch.THESIS_RLS, variant=rls_variant, update=update)
     else:
         # the sensor default: the drive-force selection for the one-parameter variants, none for Vahidi
         config = RlsSensorConfig(variant=rls_variant)
