@@ -32,7 +32,10 @@ RLS methods run on random_pedal and wltc (``rls-vahidi``: the RLS with
 ``--rls-variant vahidi``; ``rls-pooled``: ``--update pooled``, one fit with a
 constant term over every selected sample of the log; ``supervised-rls`` with the average over reliable
 time its checkpoint carries, ``supervised-rls-latest`` with ``--average-s 0``,
-the latest reliable RLS estimate of thesis figure 4.1), the LSTM on ramps,
+the latest reliable RLS estimate of thesis figure 4.1, both with the CLI's
+default offset correction; ``supervised-rls-thesis`` and
+``supervised-rls-thesis-latest`` the same with ``--offset none``, eq. 4.1 as
+the thesis fits it), the LSTM on ramps,
 random_ramps and wltc.
 
     python benchmarks/bench_estimate_accuracy.py --models models
@@ -67,13 +70,15 @@ from hdvmass.physics.vehicle import VehicleParams  # noqa: E402
 from hdvmass.sensor.simlogs import ramp_logs, random_pedal_logs, random_ramp_logs, wltc_logs  # noqa: E402
 
 TARGET_PCT = {"rls": 3.0, "rls-vahidi": 3.0, "rls-pooled": 3.0, "supervised-rls": 3.0, "supervised-rls-latest": 3.0,
-              "lstm": 5.0}
+              "supervised-rls-thesis": 3.0, "supervised-rls-thesis-latest": 3.0, "lstm": 5.0}
 # a report key: the CLI's --method, and --rls-variant / --update / --average-s where they are not the default
 # (supervised-rls: the average over reliable time the supervisor checkpoint carries; -latest: figure 4.1's
-# update, the latest reliable RLS estimate)
+# update, the latest reliable RLS estimate; -thesis: eq. 4.1 without the offset correction, as the thesis fits it)
 CLI_METHOD = {"rls-vahidi": ["--method", "rls", "--rls-variant", "vahidi"],
               "rls-pooled": ["--method", "rls", "--update", "pooled"],
-              "supervised-rls-latest": ["--method", "supervised-rls", "--average-s", "0"]}
+              "supervised-rls-latest": ["--method", "supervised-rls", "--average-s", "0"],
+              "supervised-rls-thesis": ["--method", "supervised-rls", "--offset", "none"],
+              "supervised-rls-thesis-latest": ["--method", "supervised-rls", "--offset", "none", "--average-s", "0"]}
 
 
 def repo_relative(path: Path | None) -> str | None:
@@ -253,11 +258,12 @@ def main(argv: list[str] | None = None) -> int:
                 "random_pedal_exact_torque": run_method("supervised-rls", exact_logs, tmp_path, supervisor,
                                                         vehicle=str(exact_vehicle)),
                 "wltc": run_method("supervised-rls", wltc, tmp_path, supervisor)}
-            res["supervised-rls-latest"] = {
-                "random_pedal": run_method("supervised-rls-latest", pedal_logs, tmp_path, supervisor),
-                "random_pedal_exact_torque": run_method("supervised-rls-latest", exact_logs, tmp_path, supervisor,
-                                                        vehicle=str(exact_vehicle)),
-                "wltc": run_method("supervised-rls-latest", wltc, tmp_path, supervisor)}
+            for name in ("supervised-rls-latest", "supervised-rls-thesis", "supervised-rls-thesis-latest"):
+                res[name] = {
+                    "random_pedal": run_method(name, pedal_logs, tmp_path, supervisor),
+                    "random_pedal_exact_torque": run_method(name, exact_logs, tmp_path, supervisor,
+                                                            vehicle=str(exact_vehicle)),
+                    "wltc": run_method(name, wltc, tmp_path, supervisor)}
         if estimator is not None:
             lo, hi = estimator_mass_range_kg(estimator)
             ramps, result["log_sets"]["ramps"] = grid_ramp_logs(veh, lo, hi, args.seed)
@@ -273,11 +279,11 @@ def main(argv: list[str] | None = None) -> int:
     for method, sets in result["methods"].items():
         for name, r in sets.items():
             if "final_error" not in r:
-                print(f"{method:15s} {name:15s} {r.get('note')}")
+                print(f"{method:28s} {name:15s} {r.get('note')}")
                 continue
             fe, fg = r["final_error"], r["final_error_gain_removed"]
             tgt = TARGET_PCT[method]
-            print(f"{method:15s} {name:15s} runs {fe['n_runs']:3d}  within {tgt:g} %: {fe[f'share_within_{tgt:g}_pct']:.2f}"
+            print(f"{method:28s} {name:15s} runs {fe['n_runs']:3d}  within {tgt:g} %: {fe[f'share_within_{tgt:g}_pct']:.2f}"
                   f"  |err| mean {fe['mean_abs_pct']:.2f} median {fe['median_abs_pct']:.2f} p90 {fe['p90_abs_pct']:.2f}"
                   f" max {fe['max_abs_pct']:.2f} %  (gain removed: within {fg[f'share_within_{tgt:g}_pct']:.2f},"
                   f" mean {fg['mean_abs_pct']:.2f} max"

@@ -48,8 +48,8 @@ from hdvmass.learning.checkpoint import Checkpoint  # noqa: E402
 from hdvmass.learning.models import ESTIMATOR_NET, SUPERVISOR_NET, EstimatorNet, SupervisorNet  # noqa: E402
 from hdvmass.learning.normalise import MinMaxNormaliser  # noqa: E402
 from hdvmass.physics.vehicle import VehicleParams  # noqa: E402
-from hdvmass.sensor.batch import (LearnedSettings, SupervisorSettings, learned_trace, rls_required,  # noqa: E402
-                                  rls_trace, supervised_trace)
+from hdvmass.sensor.batch import (SUPERVISED_RLS, LearnedSettings, SupervisorSettings, learned_trace,  # noqa: E402
+                                  rls_required, rls_trace, supervised_trace)
 from hdvmass.sensor.config import RlsSensorConfig  # noqa: E402
 from hdvmass.sensor.log_check import check_log  # noqa: E402
 from hdvmass.sensor.recurrent_step import RecurrentStep  # noqa: E402
@@ -143,11 +143,23 @@ def main(argv: list[str] | None = None) -> int:
         s.update(r)
     s.reset()
     res["stream_us_per_sample"]["rls_sliding_window_pooled"] = round(_per_call_us(s.update, rows[:50000]), 2)
+    # the supervised RLS's RLS: the thesis selection, y less the pooled fit's constant term (SUPERVISED_RLS)
+    s = RlsStream(veh, 100.0, SUPERVISED_RLS, ("clutch_engaged", "brake_pct", "grade_rad", "pedal_pct"))
+    for r in rows[:2000]:
+        s.update(r)
+    s.reset()
+    res["stream_us_per_sample"]["rls_sliding_window_offset"] = round(_per_call_us(s.update, rows[:50000]), 2)
     sup_stream = SupervisedRlsStream(veh, 100.0, sup_ck, SupervisorSettings(10.0, 0.5), cfg0)
     for r in rows[:2000]:
         sup_stream.update(r)
     sup_stream.reset()
     res["stream_us_per_sample"]["supervised_rls_100hz"] = round(_per_call_us(sup_stream.update, rows[:30000], 2), 2)
+    # with the offset correction (SUPERVISED_RLS, the CLI's default): a second, uncorrected RLS feeds the supervisor
+    sup_off = SupervisedRlsStream(veh, 100.0, sup_ck, SupervisorSettings(10.0, 0.5), SUPERVISED_RLS)
+    for r in rows[:2000]:
+        sup_off.update(r)
+    sup_off.reset()
+    res["stream_us_per_sample"]["supervised_rls_100hz_offset"] = round(_per_call_us(sup_off.update, rows[:30000], 2), 2)
     # every sample flagged (threshold 0), so every used sample updates: the latest estimate against the
     # 60 s mean of reliable time (a running sum over a 6000-sample queue)
     for key, average_s in (("supervised_rls_100hz_all_reliable_latest", 0.0),
@@ -216,6 +228,9 @@ def main(argv: list[str] | None = None) -> int:
         lambda: rls_trace(check_log(df, veh, rls_required(pooled_cfg)), veh, pooled_cfg))
     res["batch_s"]["supervised_rls"] = timed(lambda: supervised_trace(
         check_log(df, veh, rls_required(cfg0) + ["accel_mps2"]), veh, sup_ck, SupervisorSettings(10.0, 0.5), cfg0))
+    res["batch_s"]["supervised_rls_offset"] = timed(lambda: supervised_trace(
+        check_log(df, veh, rls_required(SUPERVISED_RLS) + ["accel_mps2"]), veh, sup_ck,
+        SupervisorSettings(10.0, 0.5), SUPERVISED_RLS))
     res["batch_s"]["supervised_rls_all_reliable_average_60s"] = timed(lambda: supervised_trace(
         check_log(df, veh, rls_required(cfg0) + ["accel_mps2"]), veh, sup_ck,
         SupervisorSettings(10.0, 0.0, average_s=60.0), cfg0))

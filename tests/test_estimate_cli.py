@@ -128,6 +128,30 @@ def test_pooled_rls_from_the_command_line(tmp_path, base_log, models, capsys):
     assert "invalid choice: 'mean'" in capsys.readouterr().err
 
 
+def test_offset_from_the_command_line(tmp_path, base_log, models, capsys):
+    log = tmp_path / "log.parquet"
+    base_log.to_parquet(log)
+    sup = str(models / "supervisor.pt")
+    # the supervised RLS corrects the offset by default, the plain RLS does not
+    assert main(_estimate(log, "--method", "supervised-rls", "--model", sup, "--json")) == 0
+    assert '"offset": "pooled"' in capsys.readouterr().out
+    assert main(_estimate(log, "--method", "supervised-rls", "--model", sup, "--offset", "none", "--json")) == 0
+    assert '"offset": "none"' in capsys.readouterr().out
+    assert main(_estimate(log, "--method", "rls", "--json")) == 0
+    assert '"offset": "none"' in capsys.readouterr().out
+    assert main(_estimate(log, "--method", "rls", "--offset", "pooled")) == 0
+    assert "offset          " in capsys.readouterr().out
+    # Vahidi's variant has its own constant term: no correction by default, a clear refusal when asked for
+    assert main(_estimate(log, "--method", "supervised-rls", "--model", sup, "--rls-variant", "vahidi",
+                          "--json")) == 0
+    assert '"offset": "none"' in capsys.readouterr().out
+    assert main(_estimate(log, "--method", "rls", "--rls-variant", "vahidi", "--offset", "pooled")) == 2
+    assert "offset = 'pooled' with the 'vahidi' variant" in capsys.readouterr().err
+    assert main(_estimate(log, "--method", "lstm", "--model", str(models / "estimator_N4.pt"),
+                          "--offset", "none")) == 2
+    assert "--offset none with --method lstm" in capsys.readouterr().err
+
+
 def _mutations(df: pd.DataFrame) -> dict[str, tuple[pd.DataFrame, str]]:
     nan_run = df.copy()
     nan_run.loc[100:160, "engine_torque_nm"] = np.nan

@@ -143,12 +143,18 @@ def write_trace(path: str | os.PathLike[str], table: pd.DataFrame) -> Path:
 
 def estimate_file(log_path: str | os.PathLike[str], vehicle: str, method: str, model: str | None = None,
                   out: str | os.PathLike[str] | None = None, rls_variant: str = "sliding_window",
-                  max_gap_s: float = 0.2, average_s: float | None = None, update: str = "window"):
+                  max_gap_s: float = 0.2, average_s: float | None = None, update: str = "window",
+                  offset: str | None = None):
     """The virtual sensor over one log file; returns the :class:`~hdvmass.sensor.batch.EstimateTrace`.
 
     ``update`` (``--method rls`` only): ``"window"``, the RLS's own estimate, or ``"pooled"``, one fit
     with a constant term over every selected sample since the last long standstill
     (:mod:`hdvmass.sensor.pooled`).
+
+    ``offset`` (the RLS methods): ``"pooled"`` takes the pooled fit's constant term off eq. 4.1's y before the
+    RLS (:attr:`~hdvmass.sensor.config.RlsSensorConfig.offset`), ``"none"`` fits eq. 4.1 as the thesis writes
+    it; None: ``"pooled"`` for the supervised RLS (``"none"`` with Vahidi's variant, which has its own
+    constant term), ``"none"`` for the plain RLS.
 
     ``average_s`` (supervised RLS only): seconds of reliable time the estimate averages the RLS over;
     None: the value the supervisor checkpoint carries (the stage's ``supervisor.average_reliable_s``).
@@ -171,19 +177,27 @@ def estimate_file(log_path: str | os.PathLike[str], vehicle: str, method: str, m
         raise ConfigError(f"--update {update!r}: expected 'window' or 'pooled'")
     if update == "pooled" and method != "rls":
         raise ConfigError(f"--update pooled with --method {method}: only --method rls has the pooled fit")
+    if offset is not None and offset not in ("none", "pooled"):
+        raise ConfigError(f"--offset {offset!r}: expected 'none' or 'pooled'")
+    if offset is not None and method == "lstm":
+        raise ConfigError(f"--offset {offset} with --method lstm: only the RLS methods correct eq. 4.1's offset")
+    if offset is None:
+        # Vahidi's variant fits its own intercept, so it has nothing to correct
+        offset = "pooled" if method == "supervised-rls" and rls_variant != "vahidi" else "none"
     # before any work: a bad --out must not cost the estimate, nor overwrite the log
     _check_out(out_path, keep=Path(log_path))
     veh = load_vehicle(vehicle)
-    # the supervised RLS runs the RLS its supervisor was trained on (see hdvmass.sensor.batch.THESIS_RLS); the
+    # the supervised RLS runs the selection of the RLS its supervisor was trained on (hdvmass.sensor.batch.THESIS_RLS;
+    # by default with the offset correction, SUPERVISED_RLS); the
     # pooled fit the same selection: the accelerator pressed (a retarder may act unseen with it released), no
     # drive-force selection (the intercept is identified by the spread of phi, RlsSensorConfig)
     if method == "supervised-rls" or update == "pooled":
         from dataclasses import replace
 
-        config = replace(batch.THESIS_RLS, variant=rls_variant, update=update)
+        config = replace(batch.THESIS_RLS, variant=rls_variant, update=update, offset=offset)
     else:
         # the sensor default: the drive-force selection for the one-parameter variants, none for Vahidi
-        config = RlsSensorConfig(variant=rls_variant)
+        config = RlsSensorConfig(variant=rls_variant, offset=offset)
     ckpt = None
     if method == "rls" and model is not None:
         # the plain RLS has no learned part: a checkpoint given here was meant for another method
@@ -233,6 +247,8 @@ def format_summary(summary: dict[str, Any]) -> str:
           if "average_s" in summary else []),
         *([f"update          one fit with a constant term over every selected sample since the last standstill "
            f"of {summary['standstill_s']:g} s"] if summary.get("update") == "pooled" else []),
+        *([f"offset          {summary['final_offset_mps2']:+.4f} m/s^2 taken off eq. 4.1's y (the pooled fit's "
+           "constant term)"] if "final_offset_mps2" in summary else []),
         f"reliable        {100 * summary['reliable_share']:.1f} % of the {summary['duration_s']:.0f} s log",
         f"samples         {summary['n_samples']} at {summary.get('rate_hz', float('nan')):g} Hz"
         f", {summary.get('masked_samples', 0)} masked (filled gaps)",
@@ -284,6 +300,10 @@ def add_sensor_commands(sub: argparse._SubParsersAction) -> None:
                     help="rls: 'window' (default): the RLS's own estimate; 'pooled': one least-squares fit with "
                          "a constant force term over every selected sample since the last standstill of 2 min "
                          "(the mass changes only while the vehicle stands)")
+    es.add_argument("--offset", default=None, choices=("none", "pooled"),
+                    help="rls, supervised-rls: 'pooled' takes the constant force error (the ECU torque's offset) "
+                         "off eq. 4.1 with the pooled fit's constant term before the RLS; 'none': eq. 4.1 as the "
+                         "thesis writes it (default: pooled for supervised-rls, none for rls and for the vahidi variant)")
     es.add_argument("--json", action="store_true", help="print the summary as JSON")
     ox = sub.add_parser("export-onnx", help="export a checkpoint's one-step function as ONNX")
     ox.add_argument("model", type=Path)
@@ -295,7 +315,7 @@ def run_sensor_command(args: argparse.Namespace) -> int:
     try:
         if args.command == "estimate":
             trace = estimate_file(args.log, args.vehicle, args.method, args.model, args.out, args.rls_variant,
-                                  args.max_gap_s, args.average_s, args.update)
+                                  args.max_gap_s, args.average_s, args.update, args.offset)
             summary = trace.summary()
             print(json.dumps(summary, indent=1) if args.json else format_summary(summary))
             if args.out is not None:

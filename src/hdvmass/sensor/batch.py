@@ -23,7 +23,7 @@ network's rate is :mod:`hdvmass.dataprep.resample` (anti-aliased, zero phase).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -44,11 +44,12 @@ from hdvmass.physics.vehicle import VehicleParams
 from hdvmass.sensor.calibration import RelStdModel
 from hdvmass.sensor.config import RlsSensorConfig
 from hdvmass.sensor.log_check import CheckedLog
-from hdvmass.sensor.pooled import pooled_fit
 from hdvmass.sensor.plausibility import (SUPERVISED_MAX_REL_STD, implausible_mass_note, inside_network_range,
                                          vehicle_mass_plausible)
+from hdvmass.sensor.pooled import offset_from_sums, pooled_fit, pooled_sums
 
-__all__ = ["THESIS_RLS", "EstimateTrace", "LearnedSettings", "RlsCore", "SupervisorSettings", "LearnedWindows",
+__all__ = ["THESIS_RLS", "SUPERVISED_RLS", "EstimateTrace", "LearnedSettings", "RlsCore", "SupervisorSettings",
+           "LearnedWindows",
            "learned_prior_std_kg", "learned_range_kg", "learned_trace", "learned_windows",
            "rls_core", "rls_required", "rls_trace", "supervised_trace"]
 
@@ -122,6 +123,7 @@ class RlsCore:
     half_window: int
     prior_mass_kg: float
     prior_std_kg: float
+    offset_mps2: np.ndarray | None = None  # theta_2 taken off y (RlsSensorConfig.offset "pooled"), else None
 
 
 def rls_core(log: CheckedLog, vehicle: VehicleParams, config: RlsSensorConfig = RlsSensorConfig()) -> RlsCore:
@@ -140,6 +142,7 @@ def rls_core(log: CheckedLog, vehicle: VehicleParams, config: RlsSensorConfig = 
     if config.min_net_force_n is not None:
         use &= reg.phi_n[0] >= config.min_net_force_n
     r_cfg = config.rls(rate)
+    offset = None
     if isinstance(r_cfg, rls.VahidiConfig):
         # y is the kinematic acceleration; rolling resistance and grade are the second parameter
         phi, y = rls.vahidi_regressor(reg.phi_n, reg.accel_mps2)
@@ -153,6 +156,13 @@ def rls_core(log: CheckedLog, vehicle: VehicleParams, config: RlsSensorConfig = 
     else:
         phi = np.where(use[None], reg.phi_n, 0.0)
         y = np.where(use[None], reg.y_mps2, 0.0)
+        if config.offset == "pooled":
+            # y_j - theta_2 of the pooled fit over the selected samples up to j (RlsSensorConfig.offset)
+            sums, _ = pooled_sums(reg.phi_n[0], reg.y_mps2[0], use, log.signals["speed_mps"], rate,
+                                  config.standstill_s)
+            offset = offset_from_sums(sums, average_samples(config.pooled_min_s, rate),
+                                      config.correlation_samples(rate), config.offset_prior_mps2)
+            y = np.where(use[None], y - offset[None], 0.0)
         res = rls.run(r_cfg, phi, y)
         theta = res.theta_hat[0]
         p1 = res.p_cov[0]
@@ -183,15 +193,18 @@ def rls_core(log: CheckedLog, vehicle: VehicleParams, config: RlsSensorConfig = 
     prior_mass = float(1.0 / np.clip(r_cfg.theta0[0], r_cfg.mass_range.theta_min_per_kg,
                                      r_cfg.mass_range.theta_max_per_kg))
     return RlsCore(mass, std, stat, reliable, use, np.where(use, reg.phi_n[0], 0.0), np.where(use, reg.y_mps2[0], 0.0),
-                   h, prior_mass, prior_std)
+                   h, prior_mass, prior_std, offset)
 
 
 def rls_trace(log: CheckedLog, vehicle: VehicleParams, config: RlsSensorConfig = RlsSensorConfig()) -> EstimateTrace:
     """The RLS virtual sensor over ``log`` (method ``rls``; ``config.update`` "pooled": the pooled fit)."""
     c = rls_core(log, vehicle, config)
     h = c.half_window
-    info = {"variant": config.variant, "update": config.update, "used_share": float(c.used.mean()),
-            "masked_samples": int(log.masked.sum()), "rate_hz": log.rate_hz, "delay_s": h / log.rate_hz}
+    info = {"variant": config.variant, "update": config.update, "offset": config.offset,
+            "used_share": float(c.used.mean()), "masked_samples": int(log.masked.sum()), "rate_hz": log.rate_hz,
+            "delay_s": h / log.rate_hz}
+    if c.offset_mps2 is not None:
+        info["final_offset_mps2"] = float(c.offset_mps2[-1])
     if config.update == "pooled":
         mass_j, std_j, stat_j, own_j = pooled_core(log, vehicle, c, config)
         info.update(standstill_s=config.standstill_s, pooled_min_s=config.pooled_min_s)
@@ -239,6 +252,11 @@ def pooled_core(log: CheckedLog, vehicle: VehicleParams, core: RlsCore,
 # The supervisor reads the RLS mass as an input, so it must see the RLS it learnt from; with the
 # drive-force selection added, a development supervisor let unconverged estimates through (max error 26 %).
 THESIS_RLS = RlsSensorConfig(min_net_force_n=None, regressors=RegressorConfig(exclude_pedal_released=True))
+# The supervised RLS of the sensor: that RLS with the ECU torque's offset taken off y by the pooled fit's
+# constant term (RlsSensorConfig.offset). Its supervisor still reads THESIS_RLS's mass, the input it learnt
+# from: fed the corrected mass instead, the multi_mass supervisor never flagged 2 of the benchmark's 40
+# press-and-release runs, which then kept the start value.
+SUPERVISED_RLS = replace(THESIS_RLS, offset="pooled")
 
 
 @dataclass(frozen=True)
@@ -308,7 +326,7 @@ def supervisor_inputs(log: CheckedLog, core: RlsCore, features: tuple[str, ...],
 
 
 def supervised_trace(log: CheckedLog, vehicle: VehicleParams, supervisor: Checkpoint,
-                     settings: SupervisorSettings, config: RlsSensorConfig = THESIS_RLS) -> EstimateTrace:
+                     settings: SupervisorSettings, config: RlsSensorConfig = SUPERVISED_RLS) -> EstimateTrace:
     """Supervised RLS (thesis figure 4.1): updated from the RLS while the supervisor says reliable (the
     latest estimate, or their mean over ``settings.average_s`` of reliable time), held otherwise."""
     from hdvmass.learning.train import predict
@@ -317,7 +335,11 @@ def supervised_trace(log: CheckedLog, vehicle: VehicleParams, supervisor: Checkp
         raise ConfigError("supervised-rls: expected a supervisor checkpoint with its input normalisation")
     _check_rate(log, settings.rate_hz, "supervisor")
     core = rls_core(log, vehicle, config)
-    x = supervisor_inputs(log, core, supervisor.feature_names, config.window_s)
+    # the supervisor reads the mass of the RLS it was trained on: with the offset correction on, the
+    # uncorrected one (the same selection and window, so the same excitation to judge); the estimate is the
+    # corrected RLS's
+    seen_by_supervisor = core if config.offset == "none" else rls_core(log, vehicle, replace(config, offset="none"))
+    x = supervisor_inputs(log, seen_by_supervisor, supervisor.feature_names, config.window_s)
     xr = resample_continuous(x.T, log.rate_hz, settings.rate_hz).T.astype(np.float32)
     # the network runs on sequences of the length it was trained on, one after the other from a zero state
     length = max(1, int(round(settings.sequence_s * settings.rate_hz)))
@@ -341,11 +363,14 @@ def supervised_trace(log: CheckedLog, vehicle: VehicleParams, supervisor: Checkp
     # the supervisor judges the excitation, not the RLS's own spread nor whether the mass can be right
     tight = s <= SUPERVISED_MAX_REL_STD * m
     plausible = vehicle_mass_plausible(m, vehicle)
-    info = {"variant": config.variant, "updating_share": float(_delay(reliable, h, False).mean()),
+    info = {"variant": config.variant, "offset": config.offset,
+            "updating_share": float(_delay(reliable, h, False).mean()),
             "flag_share": float(flag.mean()), "used_share": float(core.used.mean()),
             "masked_samples": int(log.masked.sum()), "rate_hz": log.rate_hz,
             "supervisor_rate_hz": settings.rate_hz, "threshold": settings.threshold,
             "average_s": settings.average_s}
+    if core.offset_mps2 is not None:
+        info["final_offset_mps2"] = float(core.offset_mps2[-1])
     if seen[-1] and not plausible[-1]:
         info["note"] = implausible_mass_note(float(m[-1]), vehicle)
     elif seen[-1] and not tight[-1]:

@@ -56,6 +56,12 @@ from hdvmass.sensor.pooled import PHI_SCALE_N, STANDSTILL_MPS, standstill_sample
 # RlsSensorConfig.min_net_force_n of the one-parameter variants
 DRIVE_FORCE_N = 2000.0
 UPDATES = ("window", "pooled")  # RlsSensorConfig.update
+OFFSETS = ("none", "pooled")    # RlsSensorConfig.offset
+# RlsSensorConfig.offset_prior_mps2: the ECU torque's offset spread (10 N m, conf/vehicle/truck.yaml) through the
+# truck's top gear (3.2 x 0.94 / 0.506 m: 59 N) is 0.0085 m/s^2 at the unladen 7 t; a rolling coefficient 5 % off
+# its 0.00738 adds 0.0036 m/s^2; 0.0092 in quadrature, rounded up. Checked, not chosen, on logs of another seed
+# than the accuracy benchmark's: benchmarks/offset_prior.py
+OFFSET_PRIOR_MPS2 = 0.01
 
 __all__ = ["RlsSensorConfig", "derivative_window_samples", "default_criteria"]
 
@@ -107,6 +113,14 @@ class RlsSensorConfig:
         on the simulator's logs the driven wheels' slip, which the wheel-speed
         signal carries, left a -1.1 to -2.2 % bias
         (benchmarks/pooled_bias_sources.py, docs/virtual_load_sensor.md).
+    offset: ``"none"``: the RLS fits eq. 4.1 as the thesis writes it.
+        ``"pooled"``: each selected sample enters the one-parameter RLS as
+        y - theta_2, theta_2 the constant term of the pooled fit over the
+        selected samples so far (since the last standstill of
+        ``standstill_s``), with a zero-mean prior of std
+        ``offset_prior_mps2`` on it (:func:`hdvmass.sensor.pooled.offset_from_sums`).
+        The window then tracks the mass without the ECU torque's offset in it.
+        One-parameter variants with ``update="window"`` only.
     """
 
     variant: str = "sliding_window"
@@ -127,16 +141,25 @@ class RlsSensorConfig:
     standstill_s: float = 120.0   # loading takes minutes; a stop at a traffic light is shorter
     pooled_min_s: float = 5.0
     model_rel_std: float = 0.015
+    offset: str = "none"
+    offset_prior_mps2: float = OFFSET_PRIOR_MPS2
 
     def __post_init__(self) -> None:
         if self.variant not in VARIANTS:
             raise ConfigError(f"rls variant = {self.variant!r}: expected one of {list(VARIANTS)}")
         if self.update not in UPDATES:
             raise ConfigError(f"RlsSensorConfig.update = {self.update!r}: expected one of {list(UPDATES)}")
+        if self.offset not in OFFSETS:
+            raise ConfigError(f"RlsSensorConfig.offset = {self.offset!r}: expected one of {list(OFFSETS)}")
+        if self.offset == "pooled" and (self.variant == "vahidi" or self.update == "pooled"):
+            what = "the 'vahidi' variant" if self.variant == "vahidi" else "update='pooled'"
+            raise ConfigError(f"RlsSensorConfig.offset = 'pooled' with {what}: that fit has its own constant term; "
+                              "expected offset='none' there")
         if isinstance(self.min_net_force_n, str) and self.min_net_force_n == "auto":
             intercept = self.variant == "vahidi" or self.update == "pooled"
             object.__setattr__(self, "min_net_force_n", None if intercept else DRIVE_FORCE_N)
-        for name in ("window_s", "regularisation", "theta0_per_kg", "reliable_pct", "standstill_s", "pooled_min_s"):
+        for name in ("window_s", "regularisation", "theta0_per_kg", "reliable_pct", "standstill_s", "pooled_min_s",
+                     "offset_prior_mps2"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
                 raise ConfigError(f"RlsSensorConfig.{name} = {v!r}: expected a number > 0")
@@ -265,12 +288,14 @@ class RlsSensorConfig:
         cfg[K.C_MIN_PHI] = -np.inf if self.min_net_force_n is None else float(self.min_net_force_n)
         cfg[K.C_EXCL_PEDAL] = float(getattr(self.regressors, "exclude_pedal_released", False))
         cfg[K.C_POOLED] = float(self.update == "pooled")
-        if self.update == "pooled":
+        cfg[K.C_OFFSET] = float(self.offset == "pooled")
+        if self.update == "pooled" or self.offset == "pooled":
             cfg[K.C_NSTILL] = standstill_samples(self.standstill_s, rate_hz)
             cfg[K.C_PMIN] = max(average_samples(self.pooled_min_s, rate_hz), 3)
             cfg[K.C_MODEL] = self.model_rel_std
             cfg[K.C_STILL_V] = STANDSTILL_MPS
             cfg[K.C_PHI_SCALE] = PHI_SCALE_N
+            cfg[K.C_OFFSET_PRIOR] = self.offset_prior_mps2
         gears = np.arange(1, n_gears + 1)
         d = vehicle.driveline
         tab = np.stack([vehicle.total_ratio(gears), vehicle.equivalent_inertia_kgm2(gears),

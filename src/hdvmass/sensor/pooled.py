@@ -31,6 +31,12 @@ the accelerator pressed and without the drive-force selection
 :func:`pooled_fit` is the batch form over a whole log; the streaming RLS
 (``hdvmass.sensor.streaming.RlsStream``) adds the same sums one sample at a
 time in its compiled kernel (``hdvmass.sensor.rls_kernel._pooled_step``).
+
+The same sums give the supervised RLS its offset correction
+(``RlsSensorConfig.offset = "pooled"``, :func:`offset_from_sums`): theta_2,
+shrunk towards 0 by a prior while the spread of phi cannot yet tell it from
+the slope, is taken off y before each sample enters the one-parameter RLS,
+which then tracks the mass with eq. 4.1's constant force error removed.
 """
 
 from __future__ import annotations
@@ -80,12 +86,10 @@ def standstill_samples(standstill_s: float, rate_hz: float) -> int:
     return max(1, int(round(standstill_s * rate_hz)))
 
 
-def pooled_fit(phi_n: np.ndarray, y_mps2: np.ndarray, pooled: np.ndarray, speed_mps: np.ndarray, rate_hz: float,
-               standstill_s: float, min_samples: int, corr_samples: float) -> PooledFitResult:
-    """The pooled fit at every sample of one log; arrays (T,) at the regressor samples.
-
-    ``pooled``: the samples that enter the fit (the RLS's selection).
-    """
+def pooled_sums(phi_n: np.ndarray, y_mps2: np.ndarray, pooled: np.ndarray, speed_mps: np.ndarray, rate_hz: float,
+                standstill_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """(S, restart): the sums S (T, 6) of the current fit after each regressor sample j, and where a
+    standstill of ``standstill_s`` completes (the sums start again from zero there)."""
     phi = np.asarray(phi_n, dtype=float)
     y = np.asarray(y_mps2, dtype=float)
     sel = np.asarray(pooled, dtype=bool)
@@ -104,6 +108,41 @@ def pooled_fit(phi_n: np.ndarray, y_mps2: np.ndarray, pooled: np.ndarray, speed_
     ends = np.flatnonzero(long_end)
     base = np.zeros((segment.max() + 1, N_SUMS))
     base[1:] = cum[ends]
-    sums = cum - base[segment]
+    return cum - base[segment], long_end
+
+
+def pooled_fit(phi_n: np.ndarray, y_mps2: np.ndarray, pooled: np.ndarray, speed_mps: np.ndarray, rate_hz: float,
+               standstill_s: float, min_samples: int, corr_samples: float) -> PooledFitResult:
+    """The pooled fit at every sample of one log; arrays (T,) at the regressor samples.
+
+    ``pooled``: the samples that enter the fit (the RLS's selection).
+    """
+    sums, restart = pooled_sums(phi_n, y_mps2, pooled, speed_mps, rate_hz, standstill_s)
     mass, std, valid = _solve(sums, min_samples, corr_samples)
-    return PooledFitResult(mass, std, valid, long_end)
+    return PooledFitResult(mass, std, valid, restart)
+
+
+def offset_from_sums(s: np.ndarray, min_samples: int, corr_samples: float,
+                     prior_std_mps2: float) -> np.ndarray:
+    """theta_2 [m/s^2] of the pooled fit with a zero-mean prior of std ``prior_std_mps2`` on it, from sums
+    ``s`` (..., 6); 0 where the fit holds fewer than ``min_samples`` samples (the RLS then runs uncorrected).
+
+    The prior keeps theta_2 near 0 until the spread of phi identifies it: with few samples, or phi
+    nearly constant, the free intercept trades against the slope and can take any value (on the WLTC,
+    -0.25 to -0.75 m/s^2 after its first 5 s of selected samples, against -0.02 at the end).
+    Minimising sum (y - theta_1 phi - theta_2)^2 / (c sigma^2) + theta_2^2 / sigma_2^2 adds
+    lambda = c sigma^2 / sigma_2^2 samples to the intercept's diagonal of the normal equations:
+
+        theta_2 = (S_pp S_y - S_p S_py) / (S_pp (S_1 + lambda) - S_p^2)
+
+    with sigma^2 = (S_yy - S_py^2 / S_pp) / (n - 1), the residual variance about the fit through the origin
+    (defined from the first sample on; it holds the offset too, which makes lambda, if anything, larger).
+    """
+    s1, sp, spp, sy, spy, syy = (s[..., i] for i in range(N_SUMS))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        var0 = np.maximum(syy - spy * spy / spp, 0.0) / np.maximum(s1 - 1.0, 1.0)
+        lam = corr_samples * var0 / (prior_std_mps2 * prior_std_mps2)
+        d = spp * (s1 + lam) - sp * sp
+        th2 = (spp * sy - sp * spy) / d
+    ok = (s1 >= max(min_samples, 3)) & (spp > 0.0) & (d > 0.0) & np.isfinite(th2)
+    return np.where(ok, th2, 0.0)

@@ -56,9 +56,9 @@ N_ST = 26
  C_CRIT_CLUTCH, C_CRIT_BRAKE, C_N_GEARS, C_MIN_PHI, C_EXCL_PEDAL, C_MU_SLOPE, C_V_REF, C_TQ_SHIFT,
  C_TQ_FRAC,
  # the pooled fit: on (1) or off (0), standstill samples, minimum samples, unmodelled relative std,
- # standstill speed, phi's scale
- C_POOLED, C_NSTILL, C_PMIN, C_MODEL, C_STILL_V, C_PHI_SCALE) = range(46)
-N_CFG = 46
+ # standstill speed, phi's scale; the offset correction of the one-parameter RLS: on (1) or off (0), its prior std
+ C_POOLED, C_NSTILL, C_PMIN, C_MODEL, C_STILL_V, C_PHI_SCALE, C_OFFSET, C_OFFSET_PRIOR) = range(48)
+N_CFG = 48
 
 SLIDING_WINDOW, CONSTANT_FORGETTING, EXPONENTIAL_RESETTING, VAHIDI = 0, 1, 2, 3
 from hdvmass.physics.vehicle import G_MPS2  # noqa: E402  (the regressors' gravity)
@@ -157,10 +157,9 @@ def _rls_step(st: np.ndarray, ring: np.ndarray, cfg: np.ndarray, phi: float, y: 
 
 
 @njit(cache=True)
-def _pooled_step(st: np.ndarray, cfg: np.ndarray, phi: float, y: float, usable: bool, speed: float) -> None:
-    """The pooled fit after regressor sample j, as hdvmass.sensor.pooled.pooled_fit and
-    hdvmass.sensor.batch.pooled_core: the sums restart when a standstill reaches C_NSTILL samples; the estimate
-    holds the last valid fit; "current" falls at a restart and rises with the next valid fit."""
+def _pooled_sums(st: np.ndarray, cfg: np.ndarray, phi: float, y: float, usable: bool, speed: float) -> None:
+    """Sample j into the pooled sums, as hdvmass.sensor.pooled.pooled_sums: they restart when a standstill
+    reaches C_NSTILL samples ("current" falls there and rises with the next valid fit)."""
     if speed < cfg[C_STILL_V]:
         st[S_STOPPED] += 1.0
         if st[S_STOPPED] == cfg[C_NSTILL]:
@@ -177,6 +176,28 @@ def _pooled_step(st: np.ndarray, cfg: np.ndarray, phi: float, y: float, usable: 
         st[S_PSY] += y
         st[S_PSPY] += p * y
         st[S_PSYY] += y * y
+
+
+@njit(cache=True)
+def _offset(st: np.ndarray, cfg: np.ndarray) -> float:
+    """theta_2 with its prior from the pooled sums, the expressions of hdvmass.sensor.pooled.offset_from_sums."""
+    s1, sp, spp, sy, spy, syy = st[S_PS1], st[S_PSP], st[S_PSPP], st[S_PSY], st[S_PSPY], st[S_PSYY]
+    if s1 < cfg[C_PMIN] or not spp > 0.0:
+        return 0.0
+    var0 = max(syy - spy * spy / spp, 0.0) / max(s1 - 1.0, 1.0)
+    lam = cfg[C_CORR] * var0 / (cfg[C_OFFSET_PRIOR] * cfg[C_OFFSET_PRIOR])
+    d = spp * (s1 + lam) - sp * sp
+    if not d > 0.0:
+        return 0.0
+    th2 = (spp * sy - sp * spy) / d
+    return th2 if math.isfinite(th2) else 0.0
+
+
+@njit(cache=True)
+def _pooled_step(st: np.ndarray, cfg: np.ndarray) -> None:
+    """The pooled fit after regressor sample j (its sums already hold j), as
+    hdvmass.sensor.pooled.pooled_fit and hdvmass.sensor.batch.pooled_core: the estimate holds the last valid
+    fit."""
     s1, sp, spp, sy, spy = st[S_PS1], st[S_PSP], st[S_PSPP], st[S_PSY], st[S_PSPY]
     d = s1 * spp - sp * sp
     if s1 < cfg[C_PMIN] or not d > 0.0:
@@ -278,13 +299,17 @@ def step(st: np.ndarray, raw: np.ndarray, ring: np.ndarray, cfg: np.ndarray, tab
                     phi = ph
                     y = yy
                     vahidi_y = a
+        pooling = cfg[C_POOLED] != 0.0 or cfg[C_OFFSET] != 0.0
+        if pooling:
+            _pooled_sums(st, cfg, phi, y, usable, raw[j_slot, R_SPEED])
         if usable:
             v = int(cfg[C_VARIANT])
             if v == VAHIDI:
                 y_used = vahidi_y
                 e = y_used - phi * st[S_TH] - (-G_MPS2) * st[S_TH2]
             else:
-                y_used = y
+                # RlsSensorConfig.offset "pooled": y - theta_2 of the pooled fit up to this sample
+                y_used = y - _offset(st, cfg) if cfg[C_OFFSET] != 0.0 else y
                 e = y_used - phi * st[S_TH]
             # residual variance: exponentially weighted mean of the a-priori errors of used samples
             st[S_RES] = st[S_RES] * cfg[C_LAMRES] + e * e
@@ -304,7 +329,7 @@ def step(st: np.ndarray, raw: np.ndarray, ring: np.ndarray, cfg: np.ndarray, tab
             st[S_SEEN] = 1.0
         st[S_LAST_USABLE] = 1.0 if usable else 0.0
         if cfg[C_POOLED] != 0.0:
-            _pooled_step(st, cfg, phi, y, usable, raw[j_slot, R_SPEED])
+            _pooled_step(st, cfg)
     if cfg[C_POOLED] != 0.0:
         if st[S_PSEEN] == 0.0:
             theta0 = min(max(cfg[C_TH0], cfg[C_THMIN]), cfg[C_THMAX])

@@ -44,6 +44,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from collections.abc import Mapping, Sequence
+from dataclasses import replace
 from typing import NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
@@ -54,7 +55,7 @@ from hdvmass.estimation.supervised import average_samples
 from hdvmass.learning.checkpoint import Checkpoint
 from hdvmass.physics.vehicle import VehicleParams
 from hdvmass.sensor import rls_kernel as K
-from hdvmass.sensor.batch import (THESIS_RLS, LearnedSettings, SupervisorSettings, learned_prior_std_kg,
+from hdvmass.sensor.batch import (SUPERVISED_RLS, LearnedSettings, SupervisorSettings, learned_prior_std_kg,
                                   learned_range_kg, rls_required)
 from hdvmass.sensor.config import OMEGA_PER_RPM, RlsSensorConfig
 from hdvmass.sensor.plausibility import SUPERVISED_MAX_REL_STD, inside_network_range, vehicle_mass_plausible
@@ -180,7 +181,7 @@ class SupervisedRlsStream:
     """
 
     def __init__(self, vehicle: VehicleParams, rate_hz: float, supervisor: Checkpoint, settings: SupervisorSettings,
-                 config: RlsSensorConfig = THESIS_RLS,
+                 config: RlsSensorConfig = SUPERVISED_RLS,
                  channels: Sequence[str] = ("clutch_engaged", "brake_pct", "grade_rad")) -> None:
         if supervisor.input_normaliser is None:
             raise ConfigError("supervised-rls: the supervisor checkpoint carries no input normalisation")
@@ -207,10 +208,15 @@ class SupervisedRlsStream:
         if "accel_mps2" in self.features and "accel_mps2" not in self.rls.channels and \
                 "accel_mps2" not in self.rls.required:
             self.rls = RlsStream(vehicle, rate_hz, config, (*channels, "accel_mps2"))
+        # the supervisor reads the mass of the RLS it was trained on, uncorrected (as supervised_trace)
+        self.rls_seen = (None if config.offset == "none" else
+                         RlsStream(vehicle, rate_hz, replace(config, offset="none"), self.rls.channels))
         self.reset()
 
     def reset(self) -> None:
         self.rls.reset()
+        if self.rls_seen is not None:
+            self.rls_seen.reset()
         self._acc = np.zeros(len(self.features))
         self._n_acc = 0
         self._state = self.net.zero_state(1)
@@ -226,6 +232,8 @@ class SupervisedRlsStream:
 
     def update(self, sample: Mapping[str, float]) -> Estimate:
         est, m_j, used = self.rls.update_detail(sample)
+        if self.rls_seen is not None:
+            m_j = self.rls_seen.update_detail(sample)[1]
         h = self.rls.half_window
         raw = self.rls._raw
         k = int(self.rls._st[K.S_K]) - 1

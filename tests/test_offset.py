@@ -1,0 +1,178 @@
+"""The RLS's offset correction (RlsSensorConfig.offset = "pooled"): eq. 4.1's y less the pooled fit's constant
+term, with a prior on it; the same in the batch and the streaming path."""
+
+import numpy as np
+import pytest
+
+from hdvmass.errors import ConfigError
+from hdvmass.estimation.regressors import RegressorConfig
+from hdvmass.physics.effects import Effects
+from hdvmass.sensor.batch import SUPERVISED_RLS, THESIS_RLS, rls_core, rls_required, rls_trace
+from hdvmass.sensor.config import RlsSensorConfig
+from hdvmass.sensor.log_check import check_log
+from hdvmass.sensor.pooled import N_SUMS, PHI_SCALE_N, offset_from_sums, pooled_sums
+from hdvmass.sensor.simlogs import random_pedal_logs
+from hdvmass.sensor.streaming import RlsStream, run_stream
+
+
+def _rows(log):
+    cols = list(log.signals)
+    return [dict(zip(cols, vals)) for vals in zip(*[log.signals[c] for c in cols])]
+
+
+def _sums(phi, y):
+    p = phi / PHI_SCALE_N
+    return np.array([p.size, p.sum(), (p * p).sum(), y.sum(), (p * y).sum(), (y * y).sum()])
+
+
+def test_offset_without_prior_is_the_least_squares_intercept():
+    rng = np.random.default_rng(3)
+    phi = rng.uniform(1e3, 2e4, 4000)
+    y = phi / 9000.0 - 0.012 + rng.normal(0.0, 0.05, phi.size)
+    ls = np.linalg.lstsq(np.c_[phi, np.ones_like(phi)], y, rcond=None)[0]
+    # a prior std far above the intercept: the plain least squares
+    assert offset_from_sums(_sums(phi, y), 50, 1.0, 1e6) == pytest.approx(ls[1], rel=1e-9)
+    # a tight prior pins it to 0; a prior of the order of the intercept shrinks it between the two
+    assert abs(offset_from_sums(_sums(phi, y), 50, 1.0, 1e-9)) < 1e-9
+    mid = offset_from_sums(_sums(phi, y), 50, 51.0, 0.01)
+    assert ls[1] < mid < 0.0
+
+
+def test_offset_is_shrunk_while_phi_has_no_spread():
+    rng = np.random.default_rng(4)
+    # phi nearly constant: the free intercept trades against the slope
+    phi = 8000.0 + rng.normal(0.0, 20.0, 500)
+    y = phi / 9000.0 + rng.normal(0.0, 0.05, phi.size)
+    free = offset_from_sums(_sums(phi, y), 50, 1.0, 1e6)
+    shrunk = offset_from_sums(_sums(phi, y), 50, 51.0, 0.01)
+    assert abs(free) > 0.1
+    assert abs(shrunk) < 0.01
+    # below the minimum count, or with nothing pooled, no correction
+    assert offset_from_sums(_sums(phi[:10], y[:10]), 50, 51.0, 0.01) == 0.0
+    assert offset_from_sums(np.zeros(N_SUMS), 50, 51.0, 0.01) == 0.0
+
+
+def test_pooled_sums_restart_after_a_long_standstill():
+    n = 1000
+    phi = np.full(n, 1e4)
+    y = np.ones(n)
+    sel = np.ones(n, bool)
+    speed = np.full(n, 20.0)
+    speed[400:700] = 0.0
+    sel[400:700] = False
+    sums, restart = pooled_sums(phi, y, sel, speed, 100.0, 2.0)
+    assert np.flatnonzero(restart).tolist() == [599]
+    assert sums[599, 0] == 0.0 and sums[-1, 0] == n - 700
+    assert sums[598, 0] == 400
+
+
+def test_offset_correction_removes_a_torque_offset(truck):
+    # no slip, no gain error (taken out below): a 40 N m torque offset biases eq. 4.1's window; the
+    # corrected window follows the mass
+    df, row = random_pedal_logs(truck, [9000.0], duration_s=600.0, seed=43, effects=Effects(tyre_slip=False))[0]
+    ref = 9000.0 * (1 + row["torque_gain_error"])
+    df0, df = df, df.copy()
+    df["engine_torque_nm"] = df["engine_torque_nm"] + 40.0
+    plain = rls_core(check_log(df, truck, rls_required(THESIS_RLS)), truck, THESIS_RLS)
+    corrected = rls_core(check_log(df, truck, rls_required(SUPERVISED_RLS)), truck, SUPERVISED_RLS)
+    err_plain = abs(plain.mass_kg[-1] / ref - 1)
+    err_corr = abs(corrected.mass_kg[-1] / ref - 1)
+    assert err_plain > 0.02
+    assert err_corr < 0.01 and err_corr < err_plain / 3
+    # the constant term is the offset's force per unit mass, -F_offset / m (top gear, efficiency applied)
+    d = truck.driveline
+    f_off = 40.0 * truck.total_ratio(np.array([d.n_gears]))[0] * d.gear_efficiencies[-1] * d.final_drive_efficiency \
+        / truck.tyres.wheel_radius_m
+    free_cfg = RlsSensorConfig(offset="pooled", offset_prior_mps2=1e3, min_net_force_n=None,
+                               regressors=THESIS_RLS.regressors)
+    free = rls_core(check_log(df, truck, rls_required(free_cfg)), truck, free_cfg)
+    free0 = rls_core(check_log(df0, truck, rls_required(free_cfg)), truck, free_cfg)
+    # (the simulated ECU has an offset of its own, row["torque_offset_nm"]: compare with the log without ours)
+    assert free.offset_mps2[-1] - free0.offset_mps2[-1] == pytest.approx(-f_off / 9000.0, rel=0.1)
+    # the prior shrinks the constant term towards 0, never past it
+    assert abs(corrected.offset_mps2[-1]) < abs(free.offset_mps2[-1])
+    assert corrected.offset_mps2[-1] * free.offset_mps2[-1] > 0
+    assert plain.offset_mps2 is None
+
+
+@pytest.mark.parametrize("variant", ["sliding_window", "constant_forgetting"])
+def test_offset_stream_equals_batch(truck, variant):
+    df, _ = random_pedal_logs(truck, [9800.0], duration_s=330.0, seed=21)[0]
+    # a standstill longer than standstill_s = 10 s in the middle restarts the pooled sums
+    df = df.copy()
+    df.loc[(df["t_s"] >= 149.0) & (df["t_s"] < 166.0), "gear"] = 0
+    df.loc[(df["t_s"] >= 150.0) & (df["t_s"] < 165.0), "speed_mps"] = 0.0
+    cfg = RlsSensorConfig(variant=variant, offset="pooled", standstill_s=10.0, min_net_force_n=None,
+                          regressors=RegressorConfig(exclude_pedal_released=True))
+    log = check_log(df, truck, rls_required(cfg))
+    batch = rls_trace(log, truck, cfg)
+    out = run_stream(RlsStream(truck, log.rate_hz, cfg, ("clutch_engaged", "brake_pct", "grade_rad")), _rows(log))
+    np.testing.assert_allclose(out[:, 0], batch.mass_kg, rtol=1e-9)
+    np.testing.assert_allclose(out[:, 1], batch.mass_std_kg, rtol=1e-6)
+    np.testing.assert_array_equal(out[:, 2].astype(bool), batch.reliable)
+    # and the correction did something
+    plain = rls_trace(log, truck, RlsSensorConfig(variant=variant, standstill_s=10.0, min_net_force_n=None,
+                                                  regressors=RegressorConfig(exclude_pedal_released=True)))
+    assert np.abs(plain.mass_kg - batch.mass_kg).max() > 10.0
+    assert "final_offset_mps2" in batch.info
+
+
+def test_offset_config_is_checked():
+    with pytest.raises(ConfigError, match=r"offset = 'intercept': expected one of \['none', 'pooled'\]"):
+        RlsSensorConfig(offset="intercept")
+    with pytest.raises(ConfigError, match="offset = 'pooled' with the 'vahidi' variant"):
+        RlsSensorConfig(variant="vahidi", offset="pooled")
+    with pytest.raises(ConfigError, match="offset = 'pooled' with update='pooled'"):
+        RlsSensorConfig(update="pooled", offset="pooled")
+    with pytest.raises(ConfigError, match=r"offset_prior_mps2 = 0: expected a number > 0"):
+        RlsSensorConfig(offset="pooled", offset_prior_mps2=0)
+    assert SUPERVISED_RLS.offset == "pooled" and THESIS_RLS.offset == "none"
+
+
+def test_supervised_rls_with_offset_stream_equals_batch_and_its_supervisor_sees_the_thesis_rls(truck):
+    import torch
+
+    from hdvmass.learning.checkpoint import Checkpoint
+    from hdvmass.learning.models import NetConfig, SupervisorNet
+    from hdvmass.learning.normalise import MinMaxNormaliser
+    from hdvmass.sensor.batch import SupervisorSettings, supervised_trace
+    from hdvmass.sensor.streaming import SupervisedRlsStream
+
+    df, _ = random_pedal_logs(truck, [10400.0], duration_s=300.0, seed=23)[0]
+    torch.manual_seed(1)
+    feats = ("speed_mps", "engine_speed_rpm", "engine_torque_nm", "accel_mps2", "mass_hat_kg")
+    net = SupervisorNet(NetConfig(cell="lstm", hidden_units=4, n_layers=1, dropout=0.0, n_inputs=5)).eval()
+    # the mass input weighs heavily: a supervisor fed another RLS's mass flags otherwise
+    with torch.no_grad():
+        net.body.layer1.weight_ih_l0[:, 4] *= 20.0
+    norm = MinMaxNormaliser(np.array([15, 600, -200, -1, 9000.0]), np.array([27, 2000, 1000, 1, 12000.0]), feats)
+    sup = Checkpoint(net, "supervisor", "truck", feats, norm, None, {"rate_hz": 10.0, "threshold": 0.5})
+    log = check_log(df, truck, rls_required(SUPERVISED_RLS) + ["accel_mps2"])
+    rows = _rows(log)
+    settings = SupervisorSettings(10.0, 0.5, average_s=5.0)
+    corrected = supervised_trace(log, truck, sup, settings, SUPERVISED_RLS)
+    thesis = supervised_trace(log, truck, sup, settings, THESIS_RLS)
+    assert 0.01 < corrected.info["flag_share"] < 0.99
+    assert corrected.info["flag_share"] == thesis.info["flag_share"]
+
+    def flags(stream):
+        out = []
+        for r in rows:
+            stream.update(r)
+            out.append(stream._flag)
+        return np.array(out)
+
+    f_thesis = flags(SupervisedRlsStream(truck, log.rate_hz, sup, settings, THESIS_RLS))
+    f_corrected = flags(SupervisedRlsStream(truck, log.rate_hz, sup, settings, SUPERVISED_RLS))
+    np.testing.assert_array_equal(f_corrected, f_thesis)
+    fed_corrected = SupervisedRlsStream(truck, log.rate_hz, sup, settings, SUPERVISED_RLS)
+    fed_corrected.rls_seen = None  # the corrected mass into the supervisor: other flags
+    assert (flags(fed_corrected) != f_thesis).sum() > 10
+    # always reliable (threshold 0): the stream follows the batch path sample by sample
+    always = SupervisorSettings(10.0, 0.0, average_s=5.0)
+    b = supervised_trace(log, truck, sup, always, SUPERVISED_RLS)
+    out = run_stream(SupervisedRlsStream(truck, log.rate_hz, sup, always, SUPERVISED_RLS), rows)
+    np.testing.assert_allclose(out[:, 0], b.mass_kg, rtol=1e-9)
+    np.testing.assert_allclose(out[:, 1], b.mass_std_kg, rtol=1e-9)
+    np.testing.assert_array_equal(out[:, 2].astype(bool), b.reliable)
+    assert np.abs(b.mass_kg - supervised_trace(log, truck, sup, always, THESIS_RLS).mass_kg).max() > 10.0
