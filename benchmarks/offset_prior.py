@@ -3,9 +3,9 @@
 The supervised RLS takes theta_2, the pooled fit's constant term, off eq.
 4.1's y before its sliding window (``RlsSensorConfig.offset = "pooled"``),
 with a zero-mean prior of std ``offset_prior_mps2`` on theta_2. The default,
-0.01 m/s^2, comes from the vehicle file (the ECU torque's 10 N m offset
-spread through the top gear at the unladen mass, and the rolling
-coefficient; ``hdvmass.sensor.config.OFFSET_PRIOR_MPS2``). This script
+0.0092 m/s^2 for the truck, comes from the vehicle file (the ECU torque's
+10 N m offset spread through the top gear at the unladen mass, and the
+rolling coefficient 5 % off; ``RlsSensorConfig.offset_prior``). This script
 checks that choice on logs of its own, drawn with another seed than
 ``bench_estimate_accuracy.py``'s, so that the accuracy benchmark does not
 choose its own setting:
@@ -48,12 +48,13 @@ from hdvmass.learning.checkpoint import load_checkpoint  # noqa: E402
 from hdvmass.physics.effects import Effects  # noqa: E402
 from hdvmass.physics.vehicle import VehicleParams  # noqa: E402
 from hdvmass.sensor.batch import THESIS_RLS, SupervisorSettings, rls_required, supervised_trace  # noqa: E402
-from hdvmass.sensor.config import OFFSET_PRIOR_MPS2  # noqa: E402
+from hdvmass.sensor.config import RlsSensorConfig  # noqa: E402
 from hdvmass.sensor.log_check import check_log  # noqa: E402
 from hdvmass.sensor.simlogs import random_pedal_logs, wltc_logs  # noqa: E402
 
-ROWS = {"none (thesis eq. 4.1)": None, "0.5 x default": 0.5 * OFFSET_PRIOR_MPS2, "default": OFFSET_PRIOR_MPS2,
-        "2 x default": 2.0 * OFFSET_PRIOR_MPS2, "no prior (free intercept)": 1.0e3}
+# the prior std as a multiple of the vehicle's default (None: no correction; 1e5 x: in effect no prior)
+ROWS = {"none (thesis eq. 4.1)": None, "0.5 x default": 0.5, "default": 1.0, "2 x default": 2.0,
+        "no prior (free intercept)": 1.0e5}
 
 
 def log_sets(veh: VehicleParams, seed: int) -> dict[str, list]:
@@ -92,6 +93,7 @@ def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(1)
     t0 = time.perf_counter()
     veh = load_vehicle("truck")
+    default_prior = RlsSensorConfig(offset="pooled").offset_prior(veh)
     raw = yaml.safe_load((ROOT / "conf" / "vehicle" / "truck.yaml").read_text())
     raw["sensors"]["engine_torque_nm"]["delay_s"] = 0.0
     exact_veh = VehicleParams.from_dict(raw)
@@ -101,8 +103,9 @@ def main(argv: list[str] | None = None) -> int:
     needed = list(dict.fromkeys(rls_required(THESIS_RLS) + [f for f in sup.feature_names if f != "mass_hat_kg"]))
     result: dict = {"seed": args.seed, "supervisor": str(args.supervisor.relative_to(ROOT))
                     if args.supervisor.is_relative_to(ROOT) else str(args.supervisor),
-                    "default_prior_mps2": OFFSET_PRIOR_MPS2, "average_s": settings.average_s, "rows": {}}
-    for label, prior in tqdm(ROWS.items(), desc="prior"):
+                    "default_prior_mps2": default_prior, "average_s": settings.average_s, "rows": {}}
+    for label, factor in tqdm(ROWS.items(), desc="prior"):
+        prior = None if factor is None else factor * default_prior
         cfg = THESIS_RLS if prior is None else replace(THESIS_RLS, offset="pooled", offset_prior_mps2=prior)
         result["rows"][label] = {"offset_prior_mps2": prior, "sets": {}}
         for name, logs in sets.items():

@@ -141,6 +141,20 @@ def test_offset_from_the_command_line(tmp_path, base_log, models, capsys):
     assert '"offset": "none"' in capsys.readouterr().out
     assert main(_estimate(log, "--method", "rls", "--offset", "pooled")) == 0
     assert "offset          " in capsys.readouterr().out
+    # the correction moves the estimate (a supervisor that trusts every sample: the RLS shows through)
+    ckpt = torch.load(models / "supervisor.pt", weights_only=True)
+    ckpt["extra"]["threshold"] = 0.0
+    always = tmp_path / "supervisor_always.pt"
+    torch.save(ckpt, always)
+    outs = {}
+    for off in ("none", "pooled"):
+        outs[off] = tmp_path / f"sup_{off}.csv"
+        assert main(_estimate(log, "--method", "supervised-rls", "--model", str(always), "--offset", off,
+                              "--out", str(outs[off]))) == 0
+    m_none, m_pooled = (pd.read_csv(outs[k])["mass_kg"].to_numpy() for k in ("none", "pooled"))
+    assert np.abs(m_pooled - m_none).max() > 1.0
+    assert main(_estimate(log, "--method", "rls", "--update", "pooled", "--offset", "pooled")) == 2
+    assert "offset = 'pooled' with update='pooled'" in capsys.readouterr().err
     # Vahidi's variant has its own constant term: no correction by default, a clear refusal when asked for
     assert main(_estimate(log, "--method", "supervised-rls", "--model", sup, "--rls-variant", "vahidi",
                           "--json")) == 0

@@ -1,7 +1,10 @@
 """The RLS's offset correction (RlsSensorConfig.offset = "pooled"): eq. 4.1's y less the pooled fit's constant
 term, with a prior on it; the same in the batch and the streaming path."""
 
+from dataclasses import replace
+
 import numpy as np
+import pandas as pd
 import pytest
 
 from hdvmass.errors import ConfigError
@@ -176,3 +179,52 @@ def test_supervised_rls_with_offset_stream_equals_batch_and_its_supervisor_sees_
     np.testing.assert_allclose(out[:, 1], b.mass_std_kg, rtol=1e-9)
     np.testing.assert_array_equal(out[:, 2].astype(bool), b.reliable)
     assert np.abs(b.mass_kg - supervised_trace(log, truck, sup, always, THESIS_RLS).mass_kg).max() > 10.0
+
+
+def test_offset_prior_comes_from_the_vehicle_file(truck):
+    # the ECU torque's offset spread through the top gear over the unladen mass, and 5 % of the rolling force
+    d = truck.driveline
+    wheel_n = truck.sensors.engine_torque_nm.bias_std * truck.total_ratio(d.n_gears) * d.gear_efficiencies[-1] \
+        * d.final_drive_efficiency / truck.tyres.wheel_radius_m
+    by_hand = np.hypot(wheel_n / truck.body.mass_unladen_kg, 0.05 * truck.tyres.rolling_coef * 9.80665)
+    assert SUPERVISED_RLS.offset_prior(truck) == pytest.approx(by_hand, rel=1e-12)
+    assert 0.0085 < by_hand < 0.0095  # 59 N over 7 t, and 0.0036 m/s^2 of rolling
+    assert replace(SUPERVISED_RLS, offset_prior_mps2=0.03).offset_prior(truck) == 0.03
+    # a file whose torque has twice the offset spread gets (about) twice the prior
+    noisy = truck.model_copy(update={"sensors": truck.sensors.model_copy(update={
+        "engine_torque_nm": truck.sensors.engine_torque_nm.model_copy(update={"bias_std": 20.0})})})
+    assert 1.8 < SUPERVISED_RLS.offset_prior(noisy) / by_hand < 2.0
+    # nothing to build a prior from: refused, naming the vehicle and the setting that fixes it
+    bare = noisy.model_copy(update={
+        "sensors": truck.sensors.model_copy(update={
+            "engine_torque_nm": truck.sensors.engine_torque_nm.model_copy(update={"bias_std": 0.0})}),
+        "tyres": truck.tyres.model_copy(update={"rolling_coef": 0.0})})
+    with pytest.raises(ConfigError, match=r"vehicle 'truck'.*expected > 0; set RlsSensorConfig.offset_prior_mps2"):
+        SUPERVISED_RLS.offset_prior(bare)
+
+
+def test_reported_offset_is_the_last_used_samples_after_a_final_standstill(truck):
+    df, _ = random_pedal_logs(truck, [9000.0], duration_s=200.0, seed=5)[0]
+    df = df[list(df.columns[:13])]
+    # parked for 150 s at the end of the trip: a standstill long enough to restart the pooled sums
+    dt = float(df["t_s"].iloc[1] - df["t_s"].iloc[0])
+    n = int(round(150.0 / dt))
+    stop = pd.DataFrame({c: np.repeat(df[c].iloc[-1:].to_numpy(), n) for c in df.columns})
+    stop["t_s"] = df["t_s"].iloc[-1] + dt * np.arange(1, n + 1)
+    stop["speed_mps"] = 0.0
+    stop["accel_mps2"] = 0.0
+    stop["engine_torque_nm"] = 0.0
+    stop["engine_speed_rpm"] = truck.engine.idle_speed_rpm
+    stop["pedal_pct"] = 0.0
+    stop["brake_pct"] = 30.0
+    stop["gear"] = 0
+    stop["clutch_engaged"] = False
+    parked = pd.concat([df, stop], ignore_index=True)
+    log = check_log(parked, truck, rls_required(SUPERVISED_RLS))
+    core = rls_core(log, truck, SUPERVISED_RLS)
+    last = np.flatnonzero(core.used)[-1]
+    assert core.offset_mps2[-1] == 0.0 and core.offset_mps2[last] != 0.0
+    cfg = RlsSensorConfig(offset="pooled", min_net_force_n=None, regressors=THESIS_RLS.regressors)
+    trace = rls_trace(log, truck, cfg)
+    assert trace.info["final_offset_mps2"] == pytest.approx(rls_core(log, truck, cfg).offset_mps2[last])
+    assert trace.info["final_offset_mps2"] != 0.0

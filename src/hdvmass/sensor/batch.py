@@ -161,7 +161,7 @@ def rls_core(log: CheckedLog, vehicle: VehicleParams, config: RlsSensorConfig = 
             sums, _ = pooled_sums(reg.phi_n[0], reg.y_mps2[0], use, log.signals["speed_mps"], rate,
                                   config.standstill_s)
             offset = offset_from_sums(sums, average_samples(config.pooled_min_s, rate),
-                                      config.correlation_samples(rate), config.offset_prior_mps2)
+                                      config.correlation_samples(rate), config.offset_prior(vehicle))
             y = np.where(use[None], y - offset[None], 0.0)
         res = rls.run(r_cfg, phi, y)
         theta = res.theta_hat[0]
@@ -196,6 +196,13 @@ def rls_core(log: CheckedLog, vehicle: VehicleParams, config: RlsSensorConfig = 
                    h, prior_mass, prior_std, offset)
 
 
+def last_used_offset(core: RlsCore) -> float:
+    """theta_2 [m/s^2] taken off the last sample that entered the RLS (0 before the first): the log's last
+    sample may lie past a long standstill, where the sums start again."""
+    used = np.flatnonzero(core.used)
+    return float(core.offset_mps2[used[-1]]) if used.size and core.offset_mps2 is not None else 0.0
+
+
 def rls_trace(log: CheckedLog, vehicle: VehicleParams, config: RlsSensorConfig = RlsSensorConfig()) -> EstimateTrace:
     """The RLS virtual sensor over ``log`` (method ``rls``; ``config.update`` "pooled": the pooled fit)."""
     c = rls_core(log, vehicle, config)
@@ -204,7 +211,7 @@ def rls_trace(log: CheckedLog, vehicle: VehicleParams, config: RlsSensorConfig =
             "used_share": float(c.used.mean()), "masked_samples": int(log.masked.sum()), "rate_hz": log.rate_hz,
             "delay_s": h / log.rate_hz}
     if c.offset_mps2 is not None:
-        info["final_offset_mps2"] = float(c.offset_mps2[-1])
+        info["final_offset_mps2"] = last_used_offset(c)
     if config.update == "pooled":
         mass_j, std_j, stat_j, own_j = pooled_core(log, vehicle, c, config)
         info.update(standstill_s=config.standstill_s, pooled_min_s=config.pooled_min_s)
@@ -370,7 +377,7 @@ def supervised_trace(log: CheckedLog, vehicle: VehicleParams, supervisor: Checkp
             "supervisor_rate_hz": settings.rate_hz, "threshold": settings.threshold,
             "average_s": settings.average_s}
     if core.offset_mps2 is not None:
-        info["final_offset_mps2"] = float(core.offset_mps2[-1])
+        info["final_offset_mps2"] = last_used_offset(core)
     if seen[-1] and not plausible[-1]:
         info["note"] = implausible_mass_note(float(m[-1]), vehicle)
     elif seen[-1] and not tight[-1]:

@@ -49,7 +49,7 @@ from hdvmass.estimation.regressors import (
     torque_shift_samples,
 )
 from hdvmass.estimation.supervised import average_samples
-from hdvmass.physics.vehicle import VehicleParams
+from hdvmass.physics.vehicle import G_MPS2, VehicleParams
 from hdvmass.sensor import rls_kernel as K
 from hdvmass.sensor.pooled import PHI_SCALE_N, STANDSTILL_MPS, standstill_samples
 
@@ -57,11 +57,9 @@ from hdvmass.sensor.pooled import PHI_SCALE_N, STANDSTILL_MPS, standstill_sample
 DRIVE_FORCE_N = 2000.0
 UPDATES = ("window", "pooled")  # RlsSensorConfig.update
 OFFSETS = ("none", "pooled")    # RlsSensorConfig.offset
-# RlsSensorConfig.offset_prior_mps2: the ECU torque's offset spread (10 N m, conf/vehicle/truck.yaml) through the
-# truck's top gear (3.2 x 0.94 / 0.506 m: 59 N) is 0.0085 m/s^2 at the unladen 7 t; a rolling coefficient 5 % off
-# its 0.00738 adds 0.0036 m/s^2; 0.0092 in quadrature, rounded up. Checked, not chosen, on logs of another seed
-# than the accuracy benchmark's: benchmarks/offset_prior.py
-OFFSET_PRIOR_MPS2 = 0.01
+# How far a vehicle's rolling coefficient may be off the file's (tyre wear, pressure, temperature, road surface):
+# engineering estimate, one term of RlsSensorConfig.offset_prior (the other is the file's ECU torque offset)
+ROLLING_COEF_REL_ERR = 0.05
 
 __all__ = ["RlsSensorConfig", "derivative_window_samples", "default_criteria"]
 
@@ -118,7 +116,8 @@ class RlsSensorConfig:
         y - theta_2, theta_2 the constant term of the pooled fit over the
         selected samples so far (since the last standstill of
         ``standstill_s``), with a zero-mean prior of std
-        ``offset_prior_mps2`` on it (:func:`hdvmass.sensor.pooled.offset_from_sums`).
+        ``offset_prior_mps2`` on it (:func:`hdvmass.sensor.pooled.offset_from_sums`;
+        None: :meth:`offset_prior`, from the vehicle file).
         The window then tracks the mass without the ECU torque's offset in it.
         One-parameter variants with ``update="window"`` only.
     """
@@ -142,7 +141,7 @@ class RlsSensorConfig:
     pooled_min_s: float = 5.0
     model_rel_std: float = 0.015
     offset: str = "none"
-    offset_prior_mps2: float = OFFSET_PRIOR_MPS2
+    offset_prior_mps2: float | None = None
 
     def __post_init__(self) -> None:
         if self.variant not in VARIANTS:
@@ -161,6 +160,8 @@ class RlsSensorConfig:
         for name in ("window_s", "regularisation", "theta0_per_kg", "reliable_pct", "standstill_s", "pooled_min_s",
                      "offset_prior_mps2"):
             v = getattr(self, name)
+            if v is None and name == "offset_prior_mps2":
+                continue
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
                 raise ConfigError(f"RlsSensorConfig.{name} = {v!r}: expected a number > 0")
         f = self.min_net_force_n
@@ -220,6 +221,31 @@ class RlsSensorConfig:
 
     def gain_std(self, vehicle: VehicleParams) -> float:
         return float(vehicle.sensors.torque_gain_error_std if self.torque_gain_std is None else self.torque_gain_std)
+
+    def offset_prior(self, vehicle: VehicleParams) -> float:
+        """The prior std [m/s^2] of the offset correction's theta_2 (``offset_prior_mps2``, or from ``vehicle``).
+
+        theta_2 is eq. 4.1's constant force error per unit mass. Two sources, in quadrature: the ECU torque's
+        offset spread (``sensors.engine_torque_nm.bias_std``) through the top gear and final drive (ratio and
+        efficiency) to the wheels, over the unladen mass, where a force error moves y the most; and the rolling
+        coefficient off by ROLLING_COEF_REL_ERR. Truck: 10 N m x 3.2 x 0.94 / 0.506 m = 59 N over 7 t,
+        0.0085 m/s^2; 5 % of 0.00738 g, 0.0036 m/s^2; 0.0092 m/s^2 (checked, not chosen, on logs of another
+        seed than the accuracy benchmark's: benchmarks/offset_prior.py).
+        """
+        if self.offset_prior_mps2 is not None:
+            return float(self.offset_prior_mps2)
+        d = vehicle.driveline
+        top = d.n_gears
+        wheel_force_n = (vehicle.sensors.engine_torque_nm.bias_std * float(vehicle.total_ratio(top))
+                         * d.gear_efficiencies[top - 1] * d.final_drive_efficiency / vehicle.tyres.wheel_radius_m)
+        torque_mps2 = wheel_force_n / vehicle.body.mass_unladen_kg
+        rolling_mps2 = ROLLING_COEF_REL_ERR * vehicle.tyres.rolling_coef * G_MPS2
+        prior = math.hypot(torque_mps2, rolling_mps2)
+        if not prior > 0.0:
+            raise ConfigError(f"vehicle '{vehicle.name}': the offset correction's prior std is {prior!r} m/s^2 "
+                              "(no torque offset spread and no rolling resistance): expected > 0; "
+                              "set RlsSensorConfig.offset_prior_mps2")
+        return prior
 
     def prior_std(self, vehicle: VehicleParams) -> float:
         if self.prior_std_kg is not None:
@@ -295,7 +321,7 @@ class RlsSensorConfig:
             cfg[K.C_MODEL] = self.model_rel_std
             cfg[K.C_STILL_V] = STANDSTILL_MPS
             cfg[K.C_PHI_SCALE] = PHI_SCALE_N
-            cfg[K.C_OFFSET_PRIOR] = self.offset_prior_mps2
+            cfg[K.C_OFFSET_PRIOR] = self.offset_prior(vehicle)
         gears = np.arange(1, n_gears + 1)
         d = vehicle.driveline
         tab = np.stack([vehicle.total_ratio(gears), vehicle.equivalent_inertia_kgm2(gears),
