@@ -37,7 +37,7 @@ from hdvmass.estimation import rls
 from hdvmass.estimation.labelling import excitation_features
 from hdvmass.estimation.regressors import REQUIRED as RLS_REQUIRED
 from hdvmass.estimation.regressors import RegressorConfig
-from hdvmass.estimation.regressors import compute_regressors
+from hdvmass.estimation.regressors import Regressors, compute_regressors
 from hdvmass.estimation.supervised import average_samples, supervised_estimate
 from hdvmass.learning.checkpoint import Checkpoint
 from hdvmass.physics.vehicle import VehicleParams
@@ -51,7 +51,7 @@ from hdvmass.sensor.pooled import offset_from_sums, pooled_fit, pooled_sums
 __all__ = ["THESIS_RLS", "SUPERVISED_RLS", "EstimateTrace", "LearnedSettings", "RlsCore", "SupervisorSettings",
            "LearnedWindows",
            "learned_prior_std_kg", "learned_range_kg", "learned_trace", "learned_windows",
-           "rls_core", "rls_required", "rls_trace", "supervised_trace"]
+           "RlsSelection", "rls_core", "rls_required", "rls_selection", "rls_trace", "supervised_trace"]
 
 
 @dataclass(frozen=True)
@@ -126,10 +126,19 @@ class RlsCore:
     offset_mps2: np.ndarray | None = None  # theta_2 taken off y (RlsSensorConfig.offset "pooled"), else None
 
 
-def rls_core(log: CheckedLog, vehicle: VehicleParams, config: RlsSensorConfig = RlsSensorConfig()) -> RlsCore:
+@dataclass(frozen=True)
+class RlsSelection:
+    """Eq. 4.1's regressors of one log and the samples the RLS takes: what configs that differ only in
+    how they fit (``offset``, ``update``, the variant's forgetting) share."""
+
+    reg: Regressors
+    use: np.ndarray     # (T,) bool
+    half_window: int
+
+
+def rls_selection(log: CheckedLog, vehicle: VehicleParams, config: RlsSensorConfig) -> RlsSelection:
     rate = log.rate_hz
-    sig = log.wide()
-    reg = compute_regressors(sig, vehicle, rate, config.regressors)
+    reg = compute_regressors(log.wide(), vehicle, rate, config.regressors)
     n = log.n_samples
     h = config.half_window(rate)
     interior = np.zeros(n, dtype=bool)
@@ -141,6 +150,16 @@ def rls_core(log: CheckedLog, vehicle: VehicleParams, config: RlsSensorConfig = 
     use = crit & reg.valid[0] & interior & ~poisoned
     if config.min_net_force_n is not None:
         use &= reg.phi_n[0] >= config.min_net_force_n
+    return RlsSelection(reg, use, h)
+
+
+def rls_core(log: CheckedLog, vehicle: VehicleParams, config: RlsSensorConfig = RlsSensorConfig(),
+             selection: RlsSelection | None = None) -> RlsCore:
+    """The RLS over ``log``; ``selection``: :func:`rls_selection` of ``log`` for ``config`` (computed if None)."""
+    rate = log.rate_hz
+    n = log.n_samples
+    sel = rls_selection(log, vehicle, config) if selection is None else selection
+    reg, use, h = sel.reg, sel.use, sel.half_window
     r_cfg = config.rls(rate)
     offset = None
     if isinstance(r_cfg, rls.VahidiConfig):
@@ -341,11 +360,13 @@ def supervised_trace(log: CheckedLog, vehicle: VehicleParams, supervisor: Checkp
     if supervisor.kind != "supervisor" or supervisor.input_normaliser is None:
         raise ConfigError("supervised-rls: expected a supervisor checkpoint with its input normalisation")
     _check_rate(log, settings.rate_hz, "supervisor")
-    core = rls_core(log, vehicle, config)
+    selection = rls_selection(log, vehicle, config)
+    core = rls_core(log, vehicle, config, selection)
     # the supervisor reads the mass of the RLS it was trained on: with the offset correction on, the
     # uncorrected one (the same selection and window, so the same excitation to judge); the estimate is the
     # corrected RLS's
-    seen_by_supervisor = core if config.offset == "none" else rls_core(log, vehicle, replace(config, offset="none"))
+    seen_by_supervisor = (core if config.offset == "none" else
+                          rls_core(log, vehicle, replace(config, offset="none"), selection))
     x = supervisor_inputs(log, seen_by_supervisor, supervisor.feature_names, config.window_s)
     xr = resample_continuous(x.T, log.rate_hz, settings.rate_hz).T.astype(np.float32)
     # the network runs on sequences of the length it was trained on, one after the other from a zero state
