@@ -11,7 +11,11 @@ configured one is preprocessed into the work folder first. Two trainings run
 side by side, one torch thread each, as in the stage.
 
     python benchmarks/truck_rate_seeds.py [--rates 5 10] [--seeds 1 2] [--work build/truck_rate_seeds]
-        [--json benchmarks/results/truck_rate_seeds.json]
+        [--json benchmarks/results/truck_rate_seeds.json] [--set KEY=VALUE ...]
+
+``--set`` adds Hydra overrides to every job (a schedule to compare over
+seeds, say ``train_estimator.truck.lr_drop_factor=0.5``); give each set of
+overrides its own ``--work`` folder, since finished jobs are not rerun.
 
 About 10 minutes for the defaults on 2 cores. A job whose outputs are
 already in the work folder is not run again (delete the folder to redo it), so
@@ -67,11 +71,11 @@ def prepared_dir(rate: int, configured_rate: float, work: Path) -> Path:
     return out
 
 
-def train_and_test(rate: int, seed: int, prepared: Path, work: Path) -> dict:
+def train_and_test(rate: int, seed: int, prepared: Path, work: Path, extra: list[str]) -> dict:
     job = work / f"n4_{rate}hz_seed{seed}"
     params = job / "params.yaml"
     overrides = [f"preprocess.truck.rate_hz={rate}", f"train_estimator.truck.max_epochs={MAX_EPOCHS[rate]}",
-                 f"train_estimator.seed={seed}", "train_estimator.networks=[N4]"]
+                 f"train_estimator.seed={seed}", "train_estimator.networks=[N4]", *extra]
     model = job / "models" / "estimator_N4.pt"
     if not (job / "train_estimator.json").exists():
         _compose(overrides, params)
@@ -108,6 +112,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--work", type=Path, default=ROOT / "build" / "truck_rate_seeds")
     ap.add_argument("--json", type=Path, default=ROOT / "benchmarks" / "results" / "truck_rate_seeds.json")
+    ap.add_argument("--set", dest="extra", nargs="+", default=[], metavar="KEY=VALUE",
+                    help="Hydra overrides added to every job (after the rate, epochs and seed)")
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
     configured = load_params(ROOT / "params.yaml")
@@ -116,7 +122,8 @@ def main(argv: list[str] | None = None) -> int:
     prepared = {r: prepared_dir(r, configured_rate, args.work) for r in args.rates}
     jobs = [(r, s) for r in args.rates for s in args.seeds]
     with ThreadPoolExecutor(2) as pool:  # each job is its own process; two side by side
-        rows = list(pool.map(lambda rs: train_and_test(rs[0], rs[1], prepared[rs[0]], args.work), jobs))
+        rows = list(pool.map(lambda rs: train_and_test(rs[0], rs[1], prepared[rs[0]], args.work, args.extra),
+                             jobs))
     for r in rows:
         print(f"{r['rate_hz']:>3} Hz seed {r['seed']}: val {r['val_mape_pct']:.2f} %, T1-T4 mean "
               f"{r['t1_t4_mean_abs_pct_err']:.2f} max {r['t1_t4_max_abs_pct_err']:.2f} %, grid inside ±2 std "
@@ -124,7 +131,8 @@ def main(argv: list[str] | None = None) -> int:
               f"{r['drawn_windows_inside_2std']:.3f} ({r['drawn_reliable_windows']}), {r['train_s']:.0f} s")
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps({"configured_seed": configured["train_estimator"]["seed"],
-                                     "configured_rate_hz": configured_rate, "rows": rows,
+                                     "configured_rate_hz": configured_rate, "extra_overrides": args.extra,
+                                     "rows": rows,
                                      "wall_s_this_call": round(time.perf_counter() - t0, 1)}, indent=1) + "\n")
     return 0
 

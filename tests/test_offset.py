@@ -228,3 +228,39 @@ def test_reported_offset_is_the_last_used_samples_after_a_final_standstill(truck
     trace = rls_trace(log, truck, cfg)
     assert trace.info["final_offset_mps2"] == pytest.approx(rls_core(log, truck, cfg).offset_mps2[last])
     assert trace.info["final_offset_mps2"] != 0.0
+
+
+@pytest.mark.parametrize("offset", ["none", "pooled"])
+def test_stream_equals_batch_with_masked_gaps(truck, offset):
+    # short NaN runs (<= max_gap_s): the batch path fills them by interpolation, the stream holds the last
+    # good value; neither uses a filled sample or a derivative window that touches one, so the two agree
+    df, _ = random_pedal_logs(truck, [9400.0], duration_s=240.0, seed=29)[0]
+    df0, df = df, df.copy()
+    n = len(df)
+    gaps = {"engine_torque_nm": [(4000, 2), (15000, 1)], "speed_mps": [(8000, 1), (18000, 3)],
+            "engine_speed_rpm": [(12000, 3)]}
+    for col, runs in gaps.items():
+        for start, length in runs:
+            df.loc[start:start + length - 1, col] = np.nan
+    cfg = RlsSensorConfig(offset=offset, min_net_force_n=None, regressors=RegressorConfig(exclude_pedal_released=True))
+    log = check_log(df, truck, rls_required(cfg))
+    assert log.masked.sum() == sum(length for runs in gaps.values() for _, length in runs)
+    batch = rls_trace(log, truck, cfg)
+    cols = list(log.signals)
+    raw = [dict(zip(cols, vals)) for vals in zip(*[df[c].to_numpy() for c in cols])]
+    assert len(raw) == n and any(not np.isfinite(r["speed_mps"]) for r in raw)
+    out = run_stream(RlsStream(truck, log.rate_hz, cfg, ("clutch_engaged", "brake_pct", "grade_rad")), raw)
+    assert np.isfinite(out).all()
+    # (the sliding window's add/remove arithmetic differs in order between the paths: about 2e-8 here, gap or
+    # no gap; a used filled sample moves the estimate by far more)
+    np.testing.assert_allclose(out[:, 0], batch.mass_kg, rtol=1e-7)
+    np.testing.assert_allclose(out[:, 1], batch.mass_std_kg, rtol=1e-6)
+    np.testing.assert_array_equal(out[:, 2].astype(bool), batch.reliable)
+    # the masked samples never enter the RLS, and neither do the neighbours whose speed derivative touches a
+    # filled speed
+    used = rls_core(log, truck, cfg).used
+    assert not used[log.masked].any()
+    clean = rls_core(check_log(df0, truck, rls_required(cfg)), truck, cfg).used
+    for start, length in gaps["speed_mps"]:
+        near = slice(start - 3, start + length + 3)
+        assert clean[near].any() and not used[near].any()
