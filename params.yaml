@@ -586,6 +586,7 @@ train_estimator:
     batch_size: 64
     max_epochs: 130
     patience_epochs: 40
+    ema_decay: null
   bus:
     cell: lstm
     hidden_units: 15
@@ -606,6 +607,7 @@ train_estimator:
     batch_size: 64
     max_epochs: 150
     patience_epochs: 40
+    ema_decay: null
 profile: thesis
 datasets:
   supervisor:

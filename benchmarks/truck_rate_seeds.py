@@ -31,6 +31,7 @@ import json
 import os
 import subprocess
 import sys
+import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -52,9 +53,14 @@ def _run(cmd: list[str], log: Path, cwd: Path = ROOT) -> None:
         raise SystemExit(f"{' '.join(cmd)} failed (rc {proc.returncode}); see {log}")
 
 
+_HYDRA = threading.Lock()  # Hydra's compose API holds global state: one composition at a time
+
+
 def _compose(overrides: list[str], out: Path) -> None:
     out.parent.mkdir(parents=True, exist_ok=True)
-    write_params(out, compose_params(overrides))
+    with _HYDRA:
+        params = compose_params(overrides)
+    write_params(out, params)
 
 
 def prepared_dir(rate: int, configured_rate: float, work: Path) -> Path:
@@ -69,6 +75,41 @@ def prepared_dir(rate: int, configured_rate: float, work: Path) -> Path:
         _run([sys.executable, "stages/preprocess.py", "--params", str(params), "--raw", "data/raw",
               "--out", str(out)], work / f"preprocess_{rate}hz.out")
     return out
+
+
+def torque_floor_t1_t4(model: Path, prepared: Path) -> dict:
+    """N4's T1-T4 windows against the torque-implied mass m (1 + g k) (as ``evaluate`` reports them), and the
+    worst window: which one, its error, the run's torque gain error g and the window's sensitivity k."""
+    import numpy as np
+
+    from hdvmass.evaluation.torque_floor import floor_summary, run_gains
+    from hdvmass.io.evaluate import _predict_windows, _window_sensitivity
+    from hdvmass.io.parquet import read_metadata
+    from hdvmass.io.train_estimator import _load_estimator
+    from hdvmass.learning.estimator_eval import in_range
+
+    test = prepared / "truck_test.parquet"
+    ckpt = _load_estimator(model)
+    m, m_hat, _, extra = _predict_windows(ckpt, test, ("segment", "scenario_id", "t_s"))
+    meta = read_metadata(test)
+    gain = run_gains(extra["scenario_id"], meta["scenarios"], str(test))
+    k = _window_sensitivity(ROOT / "data" / "raw" / "truck_test.parquet", extra["scenario_id"], extra["t_s"],
+                            float(meta["sequence_s"]), m)
+    lo, hi = float(ckpt.label_normaliser.x_min[0]), float(ckpt.label_normaliser.x_max[0])
+    sel = in_range(m, lo, hi) & (extra["segment"].astype(int) <= 4)
+    m, m_hat, gain, k, seg = m[sel], m_hat[sel], gain[sel], k[sel], extra["segment"].astype(int)[sel]
+    err = (m_hat / m - 1.0) * 100.0
+    i = int(np.argmax(np.abs(err)))
+    # eval-mode error on N4's own training windows, against its validation error: over-fitting or not
+    mt, mt_hat, split, _ = _predict_windows(ckpt, prepared / "estimator_R4.parquet")
+    train = split == "train"
+    history = ckpt.extra["history"]["val_mape_pct"]
+    return {**floor_summary(m, m_hat, gain, "t1_t4", k),
+            "train_mape_eval_mode_pct": float(np.mean(np.abs(mt_hat[train] / mt[train] - 1.0)) * 100.0),
+            "val_mape_pct_every_10_epochs": [round(float(v), 3) for v in history[9::10]],
+            "worst_window": {"segment": f"T{seg[i]}", "mass_kg": float(m[i]), "error_pct": float(err[i]),
+                             "torque_gain_error_pct": float(gain[i] * 100.0), "sensitivity_k": float(k[i]),
+                             "torque_implied_error_pct": float(gain[i] * k[i] * 100.0)}}
 
 
 def train_and_test(rate: int, seed: int, prepared: Path, work: Path, extra: list[str]) -> dict:
@@ -99,10 +140,13 @@ def train_and_test(rate: int, seed: int, prepared: Path, work: Path, extra: list
         # T1-T4 over the loads in N4's range, as estimator-test reports them
         "t1_t4_mean_abs_pct_err": test["T1_T4_mean_ape_pct"],
         "t1_t4_max_abs_pct_err": test["T1_T4_max_ape_pct"],
+        "segment_mean_abs_pct_err": {k: v["mean_ape_pct"] for k, v in test["segments"].items()},
+        "segment_max_abs_pct_err": {k: v["max_ape_pct"] for k, v in test["segments"].items()},
         "grid_windows_inside_2std": grid["ramps"]["inside_2std"],
         "grid_reliable_windows": grid["ramps"]["n_reliable_windows"],
         "drawn_windows_inside_2std": grid["random_ramps"]["inside_2std"],
         "drawn_reliable_windows": grid["random_ramps"]["n_reliable_windows"],
+        **torque_floor_t1_t4(model, prepared),
     }
 
 
@@ -125,10 +169,13 @@ def main(argv: list[str] | None = None) -> int:
         rows = list(pool.map(lambda rs: train_and_test(rs[0], rs[1], prepared[rs[0]], args.work, args.extra),
                              jobs))
     for r in rows:
+        w = r["worst_window"]
         print(f"{r['rate_hz']:>3} Hz seed {r['seed']}: val {r['val_mape_pct']:.2f} %, T1-T4 mean "
               f"{r['t1_t4_mean_abs_pct_err']:.2f} max {r['t1_t4_max_abs_pct_err']:.2f} %, grid inside ±2 std "
               f"{r['grid_windows_inside_2std']:.3f} ({r['grid_reliable_windows']}), drawn "
-              f"{r['drawn_windows_inside_2std']:.3f} ({r['drawn_reliable_windows']}), {r['train_s']:.0f} s")
+              f"{r['drawn_windows_inside_2std']:.3f} ({r['drawn_reliable_windows']}), {r['train_s']:.0f} s; worst "
+              f"{w['segment']} at {w['mass_kg']:.0f} kg {w['error_pct']:+.2f} % (torque-implied {w['torque_implied_error_pct']:+.2f} "
+              f"%), T1-T4 max against the torque-implied mass {r['t1_t4_max_abs_pct_err_vs_torque_implied']:.2f} %")
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps({"configured_seed": configured["train_estimator"]["seed"],
                                      "configured_rate_hz": configured_rate, "extra_overrides": args.extra,

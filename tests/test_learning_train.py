@@ -160,6 +160,42 @@ def test_best_validation_weights_are_restored():
     assert all(torch.equal(v, ref[k]) for k, v in res.model.state_dict().items())
 
 
+def test_moving_average_of_the_weights_is_validated_and_kept(monkeypatch):
+    # the raw weights after every optimiser step, recorded where the average takes them in; the kept network
+    # must be their moving average at the best epoch, W_ema(1) = W(1), W_ema(k) = d W_ema(k - 1) + (1 - d) W(k)
+    from torch.optim import swa_utils
+
+    steps = []
+    real_update = swa_utils.AveragedModel.update_parameters
+
+    def spy(self, model):
+        steps.append({k: v.detach().clone() for k, v in model.state_dict().items()})
+        return real_update(self, model)
+
+    monkeypatch.setattr(swa_utils.AveragedModel, "update_parameters", spy)
+    x_tr, m_tr = mean_task(32, 1)
+    x_va, m_va = mean_task(16, 2)
+    y_tr, y_va = (m_tr - 10_000.0) / 10_000.0, (m_va - 10_000.0) / 10_000.0
+    net = NetConfig(hidden_units=4, n_inputs=3, dropout=0.3)
+    decay = 0.6
+    cfg = TrainConfig(lr_initial=0.05, batch_size=16, max_epochs=6, seed=2, ema_decay=decay, **FAST)
+    res = train_estimator(x_tr, y_tr, x_va, y_va, net=net, config=cfg)
+    assert len(steps) == 2 * 6  # two mini-batches an epoch
+    ema = steps[0]
+    for w in steps[1: 2 * res.best_epoch]:
+        ema = {k: decay * ema[k] + (1 - decay) * w[k] for k in ema}
+    got = res.model.state_dict()
+    assert all(torch.allclose(got[k], ema[k], rtol=1e-5, atol=1e-7) for k in got)
+    assert any(not torch.allclose(got[k], steps[2 * res.best_epoch - 1][k]) for k in got)
+    # the validation loss in the history is the averaged network's
+    assert evaluate(res.model, x_va, y_va)["loss"] == pytest.approx(res.best_val_loss, rel=1e-5)
+    # the raw trajectory is the one without the average: same seed, same steps
+    monkeypatch.setattr(swa_utils.AveragedModel, "update_parameters", real_update)
+    plain = train_estimator(x_tr, y_tr, x_va, y_va, net=net,
+                            config=TrainConfig(**{**cfg.to_dict(), "ema_decay": None, "max_epochs": 1}))
+    assert res.history.column("train_loss")[0] == plain.history.column("train_loss")[0]
+
+
 def test_early_stopping_after_patience():
     x_tr, m_tr = mean_task(32, 1)
     y_tr = (m_tr - 10_000.0) / 10_000.0
@@ -223,6 +259,8 @@ def test_fit_sets_thread_count():
         ({"batch_size": 0}, "batch_size"),
         ({"max_epochs": 2.5}, "max_epochs"),
         ({"patience_epochs": 0}, "patience_epochs"),
+        ({"ema_decay": 1.0}, "ema_decay"),
+        ({"ema_decay": "0.99"}, "ema_decay"),
         ({"seed": -1}, "seed"),
         ({"n_threads": 0}, "n_threads"),
     ],

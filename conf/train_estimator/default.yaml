@@ -37,6 +37,8 @@ truck:                  # N1-N4: table 5.1
   batch_size: 64        # thesis: full batch (3465); 89 updates per epoch (5670 windows) instead of 1
   max_epochs: 130       # thesis: 5000. At 5 Hz the best epochs of N1-N4 were 61-121 of 150 (README), so 130
   patience_epochs: 40   # keeps every one of them; thesis: no early stopping. 2-3 min per network, two side by side
+  ema_decay: null       # per-step moving average of the weights, validated and kept (null: the raw weights, as the
+                        # thesis); 0.998 averages about 6 epochs. Measured over seeds in README "Seeds": not the default
 bus:                    # thesis 5.5: 2 x 15 LSTM; inputs preprocess.bus.features
   cell: lstm
   hidden_units: 15
@@ -57,3 +59,4 @@ bus:                    # thesis 5.5: 2 x 15 LSTM; inputs preprocess.bus.feature
   batch_size: 64
   max_epochs: 150
   patience_epochs: 40
+  ema_decay: null

@@ -15,7 +15,15 @@ What the loop does, following the thesis's MATLAB training options:
 * mini-batches reshuffled every epoch, early stopping after a patience of
   epochs without a better validation loss (optional: thesis 5.1 used none),
   and the weights of the best validation loss restored at the end
-  (table 5.1 "output network: best-validation-loss").
+  (table 5.1 "output network: best-validation-loss");
+* optionally (``ema_decay``, not in the thesis) an exponential moving average
+  of the weights over the optimiser steps (Polyak averaging; PyTorch's
+  ``swa_utils.AveragedModel``): validation, early stopping and the kept
+  weights are then the average's. MATLAB's full-batch steps move the weights
+  smoothly; 64-sequence mini-batches at a constant rate make them jitter from
+  epoch to epoch, and the best-validation epoch then picks a lucky draw of
+  that jitter. The average smooths the validation curve without slowing the
+  descent; on N4 it did not narrow the spread between seeds (README "Seeds").
 
 Epochs are numbered from 1. Training metrics are averages over the epoch's
 mini-batches in training mode (dropout active), as MATLAB and Keras report
@@ -43,6 +51,7 @@ from typing import Any
 import numpy as np
 import torch
 from torch import nn
+from torch.optim import swa_utils
 from tqdm.auto import tqdm
 
 from hdvmass.errors import ConfigError, DataError
@@ -100,8 +109,10 @@ class TrainConfig:
     matrices (not biases or layer-norm parameters; MATLAB's default is 1e-4);
     ``batch_size``: sequences per mini-batch; ``max_epochs``;
     ``patience_epochs``: stop after this many epochs without a better
-    validation loss (None = run all epochs); ``seed``; ``n_threads``: torch
-    intra-op threads (None = leave as is); ``progress``: show a progress bar.
+    validation loss (None = run all epochs); ``ema_decay``: per-step decay of
+    the weights' moving average that is validated and kept (None = the raw
+    weights, as the thesis); ``seed``; ``n_threads``: torch intra-op threads
+    (None = leave as is); ``progress``: show a progress bar.
     """
 
     optimiser: str = "adam"
@@ -115,6 +126,7 @@ class TrainConfig:
     batch_size: int = 256
     max_epochs: int = 100
     patience_epochs: int | None = None
+    ema_decay: float | None = None
     seed: int = 0
     n_threads: int | None = None
     progress: bool = True
@@ -142,6 +154,8 @@ class TrainConfig:
             raise _bad("max_epochs", self.max_epochs, "an integer >= 1")
         if self.patience_epochs is not None and (not _is_int(self.patience_epochs) or self.patience_epochs < 1):
             raise _bad("patience_epochs", self.patience_epochs, "an integer >= 1, or null for no early stopping")
+        if self.ema_decay is not None and (not _is_real(self.ema_decay) or not 0 < self.ema_decay < 1):
+            raise _bad("ema_decay", self.ema_decay, "in (0, 1), or null for the raw weights")
         if not _is_int(self.seed) or self.seed < 0:
             raise _bad("seed", self.seed, "a non-negative integer")
         if self.n_threads is not None and (not _is_int(self.n_threads) or self.n_threads < 1):
@@ -150,8 +164,9 @@ class TrainConfig:
             raise _bad("progress", self.progress, "true or false")
         for name in ("lr_initial", "lr_drop_factor", "momentum", "l2_regularisation"):
             object.__setattr__(self, name, float(getattr(self, name)))
-        if self.grad_clip_norm is not None:
-            object.__setattr__(self, "grad_clip_norm", float(self.grad_clip_norm))
+        for name in ("grad_clip_norm", "ema_decay"):
+            if getattr(self, name) is not None:
+                object.__setattr__(self, name, float(getattr(self, name)))
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> TrainConfig:
@@ -410,8 +425,8 @@ def fit(
     the percentage errors in kg. ``on_epoch(epoch, metrics)`` is called after
     every epoch with the record also stored in the history.
 
-    Returns the model with the best-validation-loss weights restored, in
-    evaluation mode.
+    Returns the model with the best-validation-loss weights restored (of the
+    moving average when ``config.ema_decay`` is set), in evaluation mode.
     """
     kind = _kind_of(model)
     if not isinstance(config, TrainConfig):
@@ -438,6 +453,12 @@ def fit(
     loss_fn = _loss_fn(kind)
     params = [p for p in model.parameters() if p.requires_grad]
     n_train = xt.shape[0]
+    # the network that is validated and kept: the trained one, or the moving average of its weights
+    # (W_ema <- decay W_ema + (1 - decay) W after every step, W_ema = W at the first)
+    averaged = None
+    if config.ema_decay is not None:
+        averaged = swa_utils.AveragedModel(model, multi_avg_fn=swa_utils.get_ema_multi_avg_fn(config.ema_decay))
+    kept = model if averaged is None else averaged.module
 
     history = History()
     best_state = copy.deepcopy(model.state_dict())
@@ -466,6 +487,8 @@ def fit(
             loss.backward()
             _clip_gradients(params, config)
             optimiser.step()
+            if averaged is not None:
+                averaged.update_parameters(model)
             loss_sum += float(loss.detach()) * xb.shape[0]
             with torch.no_grad():
                 if kind == "supervisor":
@@ -477,7 +500,7 @@ def fit(
                     hit_sum += float(M.abs_pct_error(m_true_kg, m_pred_kg).sum())
 
         train_loss = loss_sum / n_train
-        val = _metrics_from_outputs(kind, _forward_all(model, xv, config.batch_size), yv, label_scaler)
+        val = _metrics_from_outputs(kind, _forward_all(kept, xv, config.batch_size), yv, label_scaler)
         record: dict[str, float] = {"epoch": float(epoch), "lr": lr, "train_loss": train_loss, "val_loss": val["loss"]}
         if kind == "supervisor":
             record["train_accuracy"] = hit_sum / n_train
@@ -494,7 +517,7 @@ def fit(
         elif val["loss"] < best_val_loss:
             best_val_loss = val["loss"]
             best_epoch = epoch
-            best_state = copy.deepcopy(model.state_dict())
+            best_state = copy.deepcopy(kept.state_dict())
         record["best_epoch"] = float(best_epoch)
         record["epoch_s"] = time.perf_counter() - t0
         history.records.append(record)
