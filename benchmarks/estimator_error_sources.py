@@ -9,6 +9,7 @@ limited by that sensor, not by its training.
 
     python benchmarks/estimator_error_sources.py models/estimators/estimator_N4.pt
     python benchmarks/estimator_error_sources.py multirun/n4_seeds/*/estimator_N4.pt --prepared data/prepared
+        [--json OUT.json]
 """
 
 from __future__ import annotations
@@ -60,6 +61,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("checkpoints", nargs="+", type=Path)
     ap.add_argument("--prepared", type=Path, default=Path("data/prepared"))
+    ap.add_argument("--json", type=Path, default=None, help="also write the results here")
     args = ap.parse_args()
     results, tables, ranges = {}, [], set()
     for path in args.checkpoints:
@@ -72,6 +74,9 @@ def main() -> None:
         mean["mass_hat_kg"] = np.mean([t["mass_hat_kg"].to_numpy() for t in tables], axis=0)
         results["mean of the checkpoints"] = summary(mean, ranges.pop())
     print(json.dumps(results, indent=1))
+    if args.json is not None:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(results, indent=1) + "\n")
     _, meta = read_dataset(args.prepared / "truck_test.parquet", columns=["step"])
     print(f"inputs of the prepared windows: {meta.get('features')}")
 

@@ -56,11 +56,16 @@ def _run(cmd: list[str], log: Path, cwd: Path = ROOT) -> None:
 _HYDRA = threading.Lock()  # Hydra's compose API holds global state: one composition at a time
 
 
-def _compose(overrides: list[str], out: Path) -> None:
-    out.parent.mkdir(parents=True, exist_ok=True)
+def _compose(overrides: list[str]) -> dict:
     with _HYDRA:
-        params = compose_params(overrides)
-    write_params(out, params)
+        return compose_params(overrides)
+
+
+def _without_nulls(d):
+    """A key set to null reads as the key left out (the configs' defaults): compare compositions that way."""
+    if isinstance(d, dict):
+        return {k: _without_nulls(v) for k, v in d.items() if v is not None}
+    return d
 
 
 def prepared_dir(rate: int, configured_rate: float, work: Path) -> Path:
@@ -118,8 +123,15 @@ def train_and_test(rate: int, seed: int, prepared: Path, work: Path, extra: list
     overrides = [f"preprocess.truck.rate_hz={rate}", f"train_estimator.truck.max_epochs={MAX_EPOCHS[rate]}",
                  f"train_estimator.seed={seed}", "train_estimator.networks=[N4]", *extra]
     model = job / "models" / "estimator_N4.pt"
-    if not (job / "train_estimator.json").exists():
-        _compose(overrides, params)
+    composed = _compose(overrides)
+    if (job / "train_estimator.json").exists():
+        # a finished job is reused only for the same composition (overrides, conf/ and the configured seed)
+        if _without_nulls(load_params(params)) != _without_nulls(composed):
+            raise SystemExit(f"{job}: finished with other parameters than {overrides} compose to now; delete the "
+                             "folder to retrain it, or give these overrides their own --work folder")
+    else:
+        job.mkdir(parents=True, exist_ok=True)
+        write_params(params, composed)
         print(f"train N4 at {rate} Hz, seed {seed}", file=sys.stderr, flush=True)
         _run([sys.executable, str(ROOT / "stages" / "train_estimator.py"), "--params", "params.yaml",
               "--prepared", str(prepared), "--models", "models", "--metrics", "train_estimator.json"],
@@ -134,7 +146,8 @@ def train_and_test(rate: int, seed: int, prepared: Path, work: Path, extra: list
     test = json.loads((job / "test.json").read_text())["N4"]
     grid = json.loads((job / "grid.json").read_text())["sets"]
     return {
-        "rate_hz": rate, "seed": seed, "max_epochs": MAX_EPOCHS[rate], "overrides": overrides,
+        "rate_hz": rate, "seed": seed, "max_epochs": composed["train_estimator"]["truck"]["max_epochs"],
+        "overrides": overrides,
         "val_mape_pct": trained["val_mape_pct"], "best_epoch": trained["best_epoch"],
         "epochs_run": trained["epochs_run"], "train_s": trained["train_s"],
         # T1-T4 over the loads in N4's range, as estimator-test reports them

@@ -191,9 +191,8 @@ def test_moving_average_of_the_weights_is_validated_and_kept(monkeypatch):
     assert evaluate(res.model, x_va, y_va)["loss"] == pytest.approx(res.best_val_loss, rel=1e-5)
     # the raw trajectory is the one without the average: same seed, same steps
     monkeypatch.setattr(swa_utils.AveragedModel, "update_parameters", real_update)
-    plain = train_estimator(x_tr, y_tr, x_va, y_va, net=net,
-                            config=TrainConfig(**{**cfg.to_dict(), "ema_decay": None, "max_epochs": 1}))
-    assert res.history.column("train_loss")[0] == plain.history.column("train_loss")[0]
+    plain = train_estimator(x_tr, y_tr, x_va, y_va, net=net, config=TrainConfig(**{**cfg.to_dict(), "ema_decay": None}))
+    assert res.history.column("train_loss") == plain.history.column("train_loss")
 
 
 def test_early_stopping_after_patience():

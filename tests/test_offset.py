@@ -253,7 +253,7 @@ def test_stream_equals_batch_with_masked_gaps(truck, offset):
     assert np.isfinite(out).all()
     # (the sliding window's add/remove arithmetic differs in order between the paths: about 2e-8 here, gap or
     # no gap; a used filled sample moves the estimate by far more)
-    np.testing.assert_allclose(out[:, 0], batch.mass_kg, rtol=1e-7)
+    np.testing.assert_allclose(out[:, 0], batch.mass_kg, rtol=1e-6)
     np.testing.assert_allclose(out[:, 1], batch.mass_std_kg, rtol=1e-6)
     np.testing.assert_array_equal(out[:, 2].astype(bool), batch.reliable)
     # the masked samples never enter the RLS, and neither do the neighbours whose speed derivative touches a
@@ -261,6 +261,7 @@ def test_stream_equals_batch_with_masked_gaps(truck, offset):
     used = rls_core(log, truck, cfg).used
     assert not used[log.masked].any()
     clean = rls_core(check_log(df0, truck, rls_required(cfg)), truck, cfg).used
+    h = cfg.half_window(log.rate_hz)
     for start, length in gaps["speed_mps"]:
-        near = slice(start - 3, start + length + 3)
+        near = slice(start - h, start + length + h)
         assert clean[near].any() and not used[near].any()

@@ -22,8 +22,11 @@ What the loop does, following the thesis's MATLAB training options:
   weights are then the average's. MATLAB's full-batch steps move the weights
   smoothly; 64-sequence mini-batches at a constant rate make them jitter from
   epoch to epoch, and the best-validation epoch then picks a lucky draw of
-  that jitter. The average smooths the validation curve without slowing the
-  descent; on N4 it did not narrow the spread between seeds (README "Seeds").
+  that jitter. The average smooths the validation curve, at the price of a
+  lag of about 1 / (1 - decay) steps: it starts at the first step's weights
+  with no warm-up, so with 0.998 the first ten or so epochs validate worse
+  than the raw weights. On N4 it did not narrow the spread between seeds
+  (README "Seeds").
 
 Epochs are numbered from 1. Training metrics are averages over the epoch's
 mini-batches in training mode (dropout active), as MATLAB and Keras report
