@@ -98,8 +98,9 @@ def _nets():
     # at the end of every window
     std_model = {"s0": 0.009, "kappa_mps2": 0.001, "scale": 1.06, "coverage": 0.95, "k_std": 2.0, "n_fit": 190,
                  "n_conformal": 190, "accel_min_mps2": 0.05}
+    # the shape of the configured truck networks: 10 s windows at 5 Hz (preprocess.truck)
     est_ck = Checkpoint(est, "estimator", "truck", EST_FEATURES, xn, yn,
-                        {"metrics": {"n_steps": 100, "rate_hz": 10.0, "val_mape_pct": 2.0, "std_model": std_model}})
+                        {"metrics": {"n_steps": 50, "rate_hz": 5.0, "val_mape_pct": 2.0, "std_model": std_model}})
     sup = SupervisorNet(SUPERVISOR_NET).eval()
     sn = MinMaxNormaliser(np.array([15, 600, -200, -1, 5000.0]), np.array([27, 2000, 1000, 1, 15000.0]), SUP_FEATURES)
     sup_ck = Checkpoint(sup, "supervisor", "truck", SUP_FEATURES, sn, None, {"rate_hz": 10.0, "threshold": 0.5})
@@ -169,13 +170,13 @@ def main(argv: list[str] | None = None) -> int:
             st.update(r)
         st.reset()
         res["stream_us_per_sample"][key] = round(_per_call_us(st.update, rows[:30000], 2), 2)
-    rows10 = rows[::10]
+    rows5 = rows[::20]  # the 100 Hz log at the network's 5 Hz
     for policy in ("onset", "rolling"):
         ls = LearnedStream(veh, est_ck, LearnedSettings.from_checkpoint(est_ck, window_start=policy))
-        for r in rows10[:500]:
+        for r in rows5[:500]:
             ls.update(r)
         ls.reset()
-        res["stream_us_per_sample"][f"lstm_stream_{policy}_10hz"] = round(_per_call_us(ls.update, rows10[:5000]), 2)
+        res["stream_us_per_sample"][f"lstm_stream_{policy}_5hz"] = round(_per_call_us(ls.update, rows5[:5000]), 2)
 
     # --- one LSTM step at batch 1 -----------------------------------------------------------------------
     rs = RecurrentStep.from_module(est_ck.model)
