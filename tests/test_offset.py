@@ -18,9 +18,11 @@ from hdvmass.sensor.simlogs import random_pedal_logs
 from hdvmass.sensor.streaming import RlsStream, run_stream
 
 
-def _rows(log):
+def _rows(log, columns=None):
+    """The log's samples as dicts; ``columns``: take the values from there (a frame with gaps) instead."""
     cols = list(log.signals)
-    return [dict(zip(cols, vals)) for vals in zip(*[log.signals[c] for c in cols])]
+    src = log.signals if columns is None else columns
+    return [dict(zip(cols, vals)) for vals in zip(*[np.asarray(src[c]) for c in cols])]
 
 
 def _sums(phi, y):
@@ -246,8 +248,7 @@ def test_stream_equals_batch_with_masked_gaps(truck, offset):
     log = check_log(df, truck, rls_required(cfg))
     assert log.masked.sum() == sum(length for runs in gaps.values() for _, length in runs)
     batch = rls_trace(log, truck, cfg)
-    cols = list(log.signals)
-    raw = [dict(zip(cols, vals)) for vals in zip(*[df[c].to_numpy() for c in cols])]
+    raw = _rows(log, df)
     assert len(raw) == n and any(not np.isfinite(r["speed_mps"]) for r in raw)
     out = run_stream(RlsStream(truck, log.rate_hz, cfg, ("clutch_engaged", "brake_pct", "grade_rad")), raw)
     assert np.isfinite(out).all()
