@@ -479,6 +479,7 @@ effects:
   engine_maps: true
   torque_lag: true
   ecu_torque_error: true
+  engine_torque_spread: false
   driveline_losses: true
   driveline_compliance: true
   clutch_shifts: true

@@ -165,22 +165,24 @@ def estimator_mass_range_kg(estimator: Path) -> tuple[float, float]:
     return float(ck["label_normaliser"]["x_min"][0]), float(ck["label_normaliser"]["x_max"][0])
 
 
-def grid_ramp_logs(veh: VehicleParams, lo_kg: float, hi_kg: float, seed: int) -> tuple[list, dict]:
+def grid_ramp_logs(veh: VehicleParams, lo_kg: float, hi_kg: float, seed: int,
+                   effects: Effects | None = None) -> tuple[list, dict]:
     """The ``ramps`` log set (module docstring) for a network trained on [lo_kg, hi_kg], and its description."""
     masses = [lo_kg + (hi_kg - lo_kg) * f for f in (0.07, 0.31, 0.55, 0.79)]
     logs = ramp_logs(veh, masses, (65.0, 75.0, 85.0), (0.0, 100.0), (35.0, 65.0, 85.0), (1.5, 3.0), 20.0,
-                     seed=seed + 3)
+                     seed=seed + 3, effects=effects)
     return logs, {"n": len(logs), "duration_s": 20.0, "masses_kg": masses}
 
 
-def drawn_ramp_logs(veh: VehicleParams, lo_kg: float, hi_kg: float, n: int, seed: int) -> tuple[list, dict]:
+def drawn_ramp_logs(veh: VehicleParams, lo_kg: float, hi_kg: float, n: int, seed: int,
+                    effects: Effects | None = None) -> tuple[list, dict]:
     """The ``random_ramps`` log set: every value drawn over the training catalogue's ranges (``params.yaml``)."""
     cat = yaml.safe_load((ROOT / "params.yaml").read_text())["datasets"]["estimator"]
     pedals = [*cat["initial_pedals_pct"], *cat["final_pedals_pct"]]
     ranges = {"initial_speed_kph": (min(cat["initial_speeds_kph"]), max(cat["initial_speeds_kph"])),
               "pedal_pct": (min(pedals), max(pedals)),
               "ramp_time_s": (min(cat["ramp_times_s"]), max(cat["ramp_times_s"]))}
-    logs = random_ramp_logs(veh, (lo_kg, hi_kg), n, seed + 11, duration_s=20.0,
+    logs = random_ramp_logs(veh, (lo_kg, hi_kg), n, seed + 11, duration_s=20.0, effects=effects,
                             **{k: tuple(map(float, v)) for k, v in ranges.items()})
     return logs, {"n": len(logs), "duration_s": 20.0, "mass_range_kg": [lo_kg, hi_kg],
                   **{k: list(v) for k, v in ranges.items()}}
@@ -200,7 +202,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--note", default="", help="where the models came from (stored in the report)")
     ap.add_argument("--duration-s", type=float, default=900.0)
     ap.add_argument("--seed", type=int, default=20251215)
+    ap.add_argument("--engine-torque-spread", action="store_true",
+                    help="simulate the logs with the gain error in the engine, not the ECU's report "
+                         "(Effects.engine_torque_spread); the exact-torque logs have none either way")
     args = ap.parse_args(argv)
+    effects = Effects(engine_torque_spread=args.engine_torque_spread)
     torch.set_num_threads(1)
     t0 = time.perf_counter()
     veh = VehicleParams.from_dict(yaml.safe_load((ROOT / "conf" / "vehicle" / "truck.yaml").read_text()))
@@ -212,7 +218,7 @@ def main(argv: list[str] | None = None) -> int:
     pedal_logs = []
     for i, m in enumerate(m_pedal):
         pedal_logs += random_pedal_logs(veh, [float(m)], args.duration_s, seed=args.seed + 10 * i,
-                                        speed_band_kph=(62.0, 92.0), hold_s=(1.5, 11.0))
+                                        speed_band_kph=(62.0, 92.0), hold_s=(1.5, 11.0), effects=effects)
     # the same driving with an exact ECU torque (no gain error, offset or delay): the estimator's own accuracy
     exact = Effects(ecu_torque_error=False)
     m_exact = np.round(rng.uniform(7050.0, 12450.0, args.n_exact), 0)
@@ -221,8 +227,9 @@ def main(argv: list[str] | None = None) -> int:
         exact_logs += random_pedal_logs(veh, [float(m)], args.duration_s, seed=args.seed + 10 * i + 5,
                                         speed_band_kph=(62.0, 92.0), hold_s=(1.5, 11.0), effects=exact)
     w_step = 530.0
-    wltc = wltc_logs(veh, 7130.0, w_step, args.n_wltc, seed=args.seed + 7, cycle_start_s=0.0)
+    wltc = wltc_logs(veh, 7130.0, w_step, args.n_wltc, seed=args.seed + 7, cycle_start_s=0.0, effects=effects)
     result: dict = {"vehicle": veh.name, "seed": args.seed, "torque_gain_error_std": veh.sensors.torque_gain_error_std,
+                    "engine_torque_spread": args.engine_torque_spread,
                     "models": {"supervisor": repo_relative(supervisor), "estimator": repo_relative(estimator),
                                "note": args.note},
                     "log_sets": {"random_pedal": {"n": len(pedal_logs), "duration_s": args.duration_s,
@@ -266,8 +273,9 @@ def main(argv: list[str] | None = None) -> int:
                     "wltc": run_method(name, wltc, tmp_path, supervisor)}
         if estimator is not None:
             lo, hi = estimator_mass_range_kg(estimator)
-            ramps, result["log_sets"]["ramps"] = grid_ramp_logs(veh, lo, hi, args.seed)
-            drawn, result["log_sets"]["random_ramps"] = drawn_ramp_logs(veh, lo, hi, args.n_random_ramps, args.seed)
+            ramps, result["log_sets"]["ramps"] = grid_ramp_logs(veh, lo, hi, args.seed, effects)
+            drawn, result["log_sets"]["random_ramps"] = drawn_ramp_logs(veh, lo, hi, args.n_random_ramps, args.seed,
+                                                                        effects)
             wltc_in = [lw for lw in wltc if lo <= lw[1]["mass_kg"] <= hi]
             res["lstm"] = {"ramps_reliable": run_method("lstm", ramps, tmp_path, estimator, only_reliable=True),
                            "random_ramps_reliable": run_method("lstm", drawn, tmp_path, estimator,

@@ -40,6 +40,7 @@ from bench_estimate_accuracy import drawn_ramp_logs, grid_ramp_logs, repo_relati
 
 from hdvmass.dataprep.derived import source_columns  # noqa: E402
 from hdvmass.learning.checkpoint import load_checkpoint  # noqa: E402
+from hdvmass.physics.effects import Effects  # noqa: E402
 from hdvmass.physics.vehicle import VehicleParams  # noqa: E402
 from hdvmass.sensor import batch  # noqa: E402
 from hdvmass.sensor.log_check import check_log  # noqa: E402
@@ -88,7 +89,10 @@ def main(argv: list[str] | None = None) -> dict:
     ap.add_argument("--n-random-ramps", type=int, default=400)
     ap.add_argument("--seed", type=int, default=20251215, help="bench_estimate_accuracy.py's seed")
     ap.add_argument("--json", type=Path, default=ROOT / "benchmarks" / "results" / "lstm_grid_misses.json")
+    ap.add_argument("--engine-torque-spread", action="store_true",
+                    help="simulate the logs with the gain error in the engine (Effects.engine_torque_spread)")
     args = ap.parse_args(argv)
+    effects = Effects(engine_torque_spread=args.engine_torque_spread)
     torch.set_num_threads(1)
     t0 = time.perf_counter()
     veh = VehicleParams.from_dict(yaml.safe_load((ROOT / "conf" / "vehicle" / "truck.yaml").read_text()))
@@ -96,9 +100,10 @@ def main(argv: list[str] | None = None) -> dict:
     settings = batch.LearnedSettings.from_checkpoint(ckpt)
     lo, hi = float(ckpt.label_normaliser.x_min[0]), float(ckpt.label_normaliser.x_max[0])  # its training range
     report: dict = {"estimator": repo_relative(args.estimator), "seed": args.seed,
-                    "top_speed_kph": veh.body.top_speed_kph, "sets": {}}
-    sets = {"ramps": grid_ramp_logs(veh, lo, hi, args.seed)[0],
-            "random_ramps": drawn_ramp_logs(veh, lo, hi, args.n_random_ramps, args.seed)[0]}
+                    "top_speed_kph": veh.body.top_speed_kph, "engine_torque_spread": args.engine_torque_spread,
+                    "sets": {}}
+    sets = {"ramps": grid_ramp_logs(veh, lo, hi, args.seed, effects)[0],
+            "random_ramps": drawn_ramp_logs(veh, lo, hi, args.n_random_ramps, args.seed, effects)[0]}
     for name, logs in sets.items():
         t = window_table(logs, veh, ckpt, settings)
         misses = t[~t["inside_2std"]]

@@ -11,11 +11,15 @@ configured one is preprocessed into the work folder first. Two trainings run
 side by side, one torch thread each, as in the stage.
 
     python benchmarks/truck_rate_seeds.py [--rates 5 10] [--seeds 1 2] [--work build/truck_rate_seeds]
-        [--json benchmarks/results/truck_rate_seeds.json] [--set KEY=VALUE ...]
+        [--json benchmarks/results/truck_rate_seeds.json] [--set KEY=VALUE ...] [--data data]
 
 ``--set`` adds Hydra overrides to every job (a schedule to compare over
 seeds, say ``train_estimator.truck.lr_drop_factor=0.5``); give each set of
 overrides its own ``--work`` folder, since finished jobs are not rerun.
+``--data`` takes the datasets from another folder holding ``raw/`` and
+``prepared/`` (``benchmarks/engine_torque_spread.py`` makes one); the
+``--set`` overrides should then be the ones that folder was generated with,
+so that the std calibration and the grid logs simulate the same effects.
 
 About 10 minutes for the defaults on 2 cores. A job whose outputs are
 already in the work folder is not run again (delete the folder to redo it), so
@@ -68,21 +72,21 @@ def _without_nulls(d):
     return d
 
 
-def prepared_dir(rate: int, configured_rate: float, work: Path) -> Path:
+def prepared_dir(rate: int, configured_rate: float, work: Path, data: Path) -> Path:
     """data/prepared for the configured rate, else a preprocessed copy in the work folder."""
     if float(rate) == float(configured_rate):
-        return ROOT / "data" / "prepared"
+        return data / "prepared"
     out = work / f"prepared_{rate}hz"
     if not (out / "truck_test.parquet").exists():
         params = work / f"preprocess_{rate}hz.yaml"
-        _compose([f"preprocess.truck.rate_hz={rate}"], params)
+        write_params(params, _compose([f"preprocess.truck.rate_hz={rate}"]))
         print(f"preprocess at {rate} Hz -> {out}", file=sys.stderr, flush=True)
-        _run([sys.executable, "stages/preprocess.py", "--params", str(params), "--raw", "data/raw",
+        _run([sys.executable, "stages/preprocess.py", "--params", str(params), "--raw", str(data / "raw"),
               "--out", str(out)], work / f"preprocess_{rate}hz.out")
     return out
 
 
-def torque_floor_t1_t4(model: Path, prepared: Path) -> dict:
+def torque_floor_t1_t4(model: Path, prepared: Path, raw: Path) -> dict:
     """N4's T1-T4 windows against the torque-implied mass m (1 + g k) (as ``evaluate`` reports them), and the
     worst window: which one, its error, the run's torque gain error g and the window's sensitivity k."""
     import numpy as np
@@ -98,7 +102,7 @@ def torque_floor_t1_t4(model: Path, prepared: Path) -> dict:
     m, m_hat, _, extra = _predict_windows(ckpt, test, ("segment", "scenario_id", "t_s"))
     meta = read_metadata(test)
     gain = run_gains(extra["scenario_id"], meta["scenarios"], str(test))
-    k = _window_sensitivity(ROOT / "data" / "raw" / "truck_test.parquet", extra["scenario_id"], extra["t_s"],
+    k = _window_sensitivity(raw / "truck_test.parquet", extra["scenario_id"], extra["t_s"],
                             float(meta["sequence_s"]), m)
     lo, hi = float(ckpt.label_normaliser.x_min[0]), float(ckpt.label_normaliser.x_max[0])
     sel = in_range(m, lo, hi) & (extra["segment"].astype(int) <= 4)
@@ -117,7 +121,7 @@ def torque_floor_t1_t4(model: Path, prepared: Path) -> dict:
                              "torque_implied_error_pct": float(gain[i] * k[i] * 100.0)}}
 
 
-def train_and_test(rate: int, seed: int, prepared: Path, work: Path, extra: list[str]) -> dict:
+def train_and_test(rate: int, seed: int, prepared: Path, work: Path, extra: list[str], raw: Path) -> dict:
     job = work / f"n4_{rate}hz_seed{seed}"
     params = job / "params.yaml"
     overrides = [f"preprocess.truck.rate_hz={rate}", f"train_estimator.truck.max_epochs={MAX_EPOCHS[rate]}",
@@ -140,8 +144,10 @@ def train_and_test(rate: int, seed: int, prepared: Path, work: Path, extra: list
         _run([sys.executable, "-m", "hdvmass.cli", "estimator-test", "--models", str(job / "models"),
               "--prepared", str(prepared), "--json", str(job / "test.json")], job / "test.log")
     if not (job / "grid.json").exists():
+        # the grid's logs simulate the effects the training data had
+        spread = ["--engine-torque-spread"] if composed["effects"].get("engine_torque_spread") else []
         _run([sys.executable, str(ROOT / "benchmarks" / "lstm_grid_misses.py"), "--estimator", str(model),
-              "--json", str(job / "grid.json")], job / "grid.log")
+              "--json", str(job / "grid.json"), *spread], job / "grid.log")
     trained = json.loads((job / "train_estimator.json").read_text())["networks"]["N4"]
     test = json.loads((job / "test.json").read_text())["N4"]
     grid = json.loads((job / "grid.json").read_text())["sets"]
@@ -159,7 +165,7 @@ def train_and_test(rate: int, seed: int, prepared: Path, work: Path, extra: list
         "grid_reliable_windows": grid["ramps"]["n_reliable_windows"],
         "drawn_windows_inside_2std": grid["random_ramps"]["inside_2std"],
         "drawn_reliable_windows": grid["random_ramps"]["n_reliable_windows"],
-        **torque_floor_t1_t4(model, prepared),
+        **torque_floor_t1_t4(model, prepared, raw),
     }
 
 
@@ -171,16 +177,19 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", type=Path, default=ROOT / "benchmarks" / "results" / "truck_rate_seeds.json")
     ap.add_argument("--set", dest="extra", nargs="+", default=[], metavar="KEY=VALUE",
                     help="Hydra overrides added to every job (after the rate, epochs and seed)")
+    ap.add_argument("--data", type=Path, default=ROOT / "data",
+                    help="folder with the raw/ and prepared/ datasets (dvc repro's data/ by default)")
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
     configured = load_params(ROOT / "params.yaml")
     configured_rate = configured["preprocess"]["truck"]["rate_hz"]
     args.work.mkdir(parents=True, exist_ok=True)
-    prepared = {r: prepared_dir(r, configured_rate, args.work) for r in args.rates}
+    data = args.data.resolve()
+    prepared = {r: prepared_dir(r, configured_rate, args.work, data) for r in args.rates}
     jobs = [(r, s) for r in args.rates for s in args.seeds]
     with ThreadPoolExecutor(2) as pool:  # each job is its own process; two side by side
-        rows = list(pool.map(lambda rs: train_and_test(rs[0], rs[1], prepared[rs[0]], args.work, args.extra),
-                             jobs))
+        rows = list(pool.map(lambda rs: train_and_test(rs[0], rs[1], prepared[rs[0]], args.work, args.extra,
+                                                       data / "raw"), jobs))
     for r in rows:
         w = r["worst_window"]
         print(f"{r['rate_hz']:>3} Hz seed {r['seed']}: val {r['val_mape_pct']:.2f} %, T1-T4 mean "
@@ -192,6 +201,7 @@ def main(argv: list[str] | None = None) -> int:
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps({"configured_seed": configured["train_estimator"]["seed"],
                                      "configured_rate_hz": configured_rate, "extra_overrides": args.extra,
+                                     "data": str(data.relative_to(ROOT)) if data.is_relative_to(ROOT) else str(data),
                                      "rows": rows,
                                      "wall_s_this_call": round(time.perf_counter() - t0, 1)}, indent=1) + "\n")
     return 0

@@ -3,6 +3,7 @@
 engine_maps: false
 torque_lag: false
 ecu_torque_error: false
+engine_torque_spread: false
 driveline_losses: false
 driveline_compliance: false
 clutch_shifts: false

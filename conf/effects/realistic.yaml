@@ -3,6 +3,9 @@
 engine_maps: true
 torque_lag: true
 ecu_torque_error: true
+# the torque gain error is the ECU report's (false) or the engine's, which then delivers
+# 1 / (1 + g) of its nominal maps while the ECU reports them (true): physics/effects.py
+engine_torque_spread: false
 driveline_losses: true
 driveline_compliance: true
 clutch_shifts: true

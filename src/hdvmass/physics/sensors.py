@@ -5,7 +5,10 @@ a transport delay and quantisation to the signal's CAN resolution. The
 engine torque is the ECU's estimate, not the truth: its gain error is drawn
 per run (``torque_gain_error_std``) and returned so it can be stored with the
 data, because it sets an accuracy floor for every estimator that trusts it
-(m ~ F / a: a gain error g biases the mass by about g).
+(m ~ F / a: a gain error g biases the mass by about g). With
+``Effects.engine_torque_spread`` the same g is the engine's departure from its
+nominal maps (``scenarios.generate.engine_torque_scale``) and the report below
+is the nominal-map torque.
 """
 
 from __future__ import annotations

@@ -127,9 +127,21 @@ BLOCK_STEPS = 5000  # the kernel returns to Python this often, to report progres
 
 
 def simulate(vehicle: VehicleParams, effects: Effects, batch: ScenarioBatch, driver: Driver,
-             dt_s: float = 0.01, progress: Callable[[int], None] | None = None) -> dict[str, np.ndarray]:
-    """Run ``batch`` for ``batch.n_steps`` steps of ``dt_s``; returns (n, n_steps) truth arrays."""
+             dt_s: float = 0.01, progress: Callable[[int], None] | None = None,
+             engine_torque_scale: np.ndarray | None = None) -> dict[str, np.ndarray]:
+    """Run ``batch`` for ``batch.n_steps`` steps of ``dt_s``; returns (n, n_steps) truth arrays.
+
+    ``engine_torque_scale`` (n,): the torque each engine delivers relative to its nominal full-load
+    and drag maps (None: 1, every engine on its maps); the driver's feed-forward keeps the nominal maps.
+    """
     n, n_steps = batch.n, batch.n_steps
+    if engine_torque_scale is None:
+        t_scale = np.ones(n)
+    else:
+        t_scale = np.asarray(engine_torque_scale, dtype=float)
+        if t_scale.shape != (n,) or not np.all(np.isfinite(t_scale) & (t_scale > 0)):
+            raise ValueError(f"engine_torque_scale: expected {n} finite positive factors, got shape "
+                             f"{t_scale.shape} with min {np.min(t_scale) if t_scale.size else 'none'}")
     veh, eng, dl, ty, br = vehicle, vehicle.engine, vehicle.driveline, vehicle.tyres, vehicle.brakes
     ratios = np.asarray(dl.gear_ratios, dtype=float)
     n_fd = dl.final_drive_ratio
@@ -195,6 +207,7 @@ def simulate(vehicle: VehicleParams, effects: Effects, batch: ScenarioBatch, dri
         t0 = pedal0 / 100 * np.interp(rpm0, maps[0], maps[1]) - (1 - pedal0 / 100) * np.interp(rpm0, maps[2], maps[3])
     else:
         t0 = pedal0 / 100 * eng.peak_torque_nm
+    t0 = t0 * t_scale
     state_f[_STACT] = t0
     if effects.driveline_compliance:
         state_f[_STWIST] = t0 * ratios[gear0 - 1] * n_fd / dl.torsional_stiffness_nm_per_rad
@@ -208,7 +221,7 @@ def simulate(vehicle: VehicleParams, effects: Effects, batch: ScenarioBatch, dri
     for k0 in range(0, n_steps, BLOCK_STEPS):
         k1 = min(k0 + BLOCK_STEPS, n_steps)
         _kernel(k0, k1, p, fx, ratios * n_fd, j1_closed, j1_open, gear_eff, maps[0], maps[1], maps[2], maps[3],
-                mass, wind, road_end, road_grade, hold, d.kind, d.ramp, d.events, d.target_mps, d.band_mps,
+                mass, t_scale, wind, road_end, road_grade, hold, d.kind, d.ramp, d.events, d.target_mps, d.band_mps,
                 d.tracking, state_f, state_i, out)
         if progress is not None:
             progress(k1)
@@ -305,7 +318,7 @@ def _driver(kind, i, k, t, v, rpm, gear, grade, dt, ramp, events, target_mps, ba
 
 @njit(cache=True)
 def _kernel(k0, k1, p, fx, tr, j1_closed, j1_open, gear_eff, full_rpm, full_nm, drag_rpm, drag_nm,
-            mass, wind, road_end, road_grade, hold, kind, ramp, events, target_mps, band_mps, trk,
+            mass, t_scale, wind, road_end, road_grade, hold, kind, ramp, events, target_mps, band_mps, trk,
             state_f, state_i, out):
     dt, r = p[P_DT], p[P_R]
     maps_on, lag_on, losses_on, compliance_on, clutch_on, slip_on, sdr_on = fx[0], fx[1], fx[2], fx[3], fx[4], fx[5], fx[6]
@@ -354,6 +367,7 @@ def _kernel(k0, k1, p, fx, tr, j1_closed, j1_open, gear_eff, full_rpm, full_nm, 
                 t_dem = pe * _interp(rpm, full_rpm, full_nm) - (1.0 - pe) * _interp(rpm, drag_rpm, drag_nm)
             else:
                 t_dem = pe * p[P_PEAK_NM]
+            t_dem *= t_scale[i]  # an engine off its nominal maps (Effects.engine_torque_spread)
             t_act = t_act + (p[P_ALPHA_LAG] if lag_on else 1.0) * (t_dem - t_act)
             # --- torque into the driveline, at the wheels ------------------------------
             if losses_on:

@@ -63,6 +63,17 @@ def plan(catalogue: Catalogue, effects: Effects, seed: np.random.SeedSequence, d
     return Plan(catalogue, effects, draws, rows, chunk_seed.spawn(len(rows)), dt_s)
 
 
+def engine_torque_scale(effects: Effects, draws: SensorDraws) -> np.ndarray | None:
+    """The delivered torque relative to the nominal maps, per run; None where the engines are nominal.
+
+    With ``engine_torque_spread`` the run's gain error g is the engine's: it delivers T_nom / (1 + g),
+    and the ECU's (1 + g) T (``measure``) is then the nominal-map torque, which is what it reports.
+    """
+    if not effects.engine_torque_spread:
+        return None
+    return 1.0 / (1.0 + draws.torque_gain_error)
+
+
 def run(plan_: Plan, progress: Callable[[int], None] | None = None) -> Iterator[pd.DataFrame]:
     """Simulate chunk after chunk; each yields a long table sampled at the dataset's rate."""
     cat, dt_s = plan_.catalogue, plan_.dt_s
@@ -73,9 +84,10 @@ def run(plan_: Plan, progress: Callable[[int], None] | None = None) -> Iterator[
     for rows, seed in zip(plan_.chunk_rows, plan_.chunk_seeds):
         rng = np.random.default_rng(seed)
         batch, driver, n_steps = cat.batch(rows, dt_s, rng)
-        truth = simulate(cat.vehicle, plan_.effects, batch, driver, dt_s, progress)
         draws = SensorDraws(plan_.draws.torque_gain_error[rows], plan_.draws.torque_offset_nm[rows],
                             plan_.draws.accel_bias_mps2[rows])
+        truth = simulate(cat.vehicle, plan_.effects, batch, driver, dt_s, progress,
+                         engine_torque_scale=engine_torque_scale(plan_.effects, draws))
         signals = measure(cat.vehicle, plan_.effects, truth, draws, rng, dt_s)
         yield _long_table(rows, signals, truth, batch.mass_kg, cat.duration_s[rows], dt_s, decimate)
 
