@@ -160,6 +160,37 @@ def _read_only(a: Any) -> FloatArray:
     return arr
 
 
+class _RegularisedPrior:
+    """theta_0 and R of eq. 3.7 (P0 = R^-1), which the sliding window, the constant forgetting and the
+    exponential resetting share: their checks in ``__post_init__`` and the read-only arrays the
+    updates use. The dataclasses that mix it in declare the fields ``theta0``, ``regularisation`` and
+    ``mass_range``."""
+
+    theta0: Any
+    regularisation: Any
+    mass_range: "MassRange"
+
+    def _check_prior(self, owner: str) -> None:
+        theta0 = _check_vector(owner, "theta0", self.theta0)
+        object.__setattr__(self, "theta0", theta0)
+        object.__setattr__(self, "regularisation", _check_spd(owner, "regularisation", self.regularisation,
+                                                              len(theta0)))
+        if not isinstance(self.mass_range, MassRange):
+            raise _bad(owner, "mass_range", self.mass_range, "a MassRange")
+
+    @property
+    def n_params(self) -> int:
+        return len(self.theta0)
+
+    @cached_property
+    def r_matrix(self) -> FloatArray:
+        return _read_only(self.regularisation)
+
+    @cached_property
+    def theta0_vector(self) -> FloatArray:
+        return _read_only(self.theta0)
+
+
 # ---------------------------------------------------------------------------
 # Mass from theta
 # ---------------------------------------------------------------------------
@@ -382,7 +413,7 @@ def _symmetrise(a: FloatArray) -> FloatArray:
 
 
 @dataclass(frozen=True)
-class SlidingWindowConfig:
+class SlidingWindowConfig(_RegularisedPrior):
     """Finite-window least squares, thesis eq. 3.25, with the regularisation of 3.7/3.9.
 
     window_samples: samples N in the window (the newest N); the thesis uses
@@ -413,28 +444,11 @@ class SlidingWindowConfig:
         if isinstance(n_w, bool) or not isinstance(n_w, (int, np.integer)) or n_w < 1:
             raise _bad(owner, "window_samples", n_w, "an integer >= 1")
         object.__setattr__(self, "window_samples", int(n_w))
-        theta0 = _check_vector(owner, "theta0", self.theta0)
-        object.__setattr__(self, "theta0", theta0)
-        r = _check_spd(owner, "regularisation", self.regularisation, len(theta0))
-        object.__setattr__(self, "regularisation", r)
+        self._check_prior(owner)
         w = _check_real(owner, "min_data_weight", self.min_data_weight)
         if not (0.0 <= w < 1.0):
             raise _bad(owner, "min_data_weight", self.min_data_weight, "in [0, 1)")
         object.__setattr__(self, "min_data_weight", w)
-        if not isinstance(self.mass_range, MassRange):
-            raise _bad(owner, "mass_range", self.mass_range, "a MassRange")
-
-    @property
-    def n_params(self) -> int:
-        return len(self.theta0)
-
-    @cached_property
-    def r_matrix(self) -> FloatArray:
-        return _read_only(self.regularisation)
-
-    @cached_property
-    def theta0_vector(self) -> FloatArray:
-        return _read_only(self.theta0)
 
 
 class _Ring:
@@ -670,7 +684,7 @@ def _sw_run_scalar(config: SlidingWindowConfig, phi: Any, y: Any) -> RlsResult:
 
 
 @dataclass(frozen=True)
-class ConstantForgettingConfig:
+class ConstantForgettingConfig(_RegularisedPrior):
     """RLS with a constant forgetting factor, eqs. 3.21-3.23, started at theta0 with P0 = R^-1.
 
     forgetting: lambda in (0, 1]; 1 is the growing window of eq. 3.20, whose
@@ -697,28 +711,11 @@ class ConstantForgettingConfig:
     def __post_init__(self) -> None:
         owner = "ConstantForgettingConfig"
         object.__setattr__(self, "forgetting", _check_open_unit(owner, "forgetting", self.forgetting))
-        theta0 = _check_vector(owner, "theta0", self.theta0)
-        object.__setattr__(self, "theta0", theta0)
-        r = _check_spd(owner, "regularisation", self.regularisation, len(theta0))
-        object.__setattr__(self, "regularisation", r)
+        self._check_prior(owner)
         if self.covariance_trace_max is not None:
             object.__setattr__(
                 self, "covariance_trace_max", _check_positive(owner, "covariance_trace_max", self.covariance_trace_max)
             )
-        if not isinstance(self.mass_range, MassRange):
-            raise _bad(owner, "mass_range", self.mass_range, "a MassRange")
-
-    @property
-    def n_params(self) -> int:
-        return len(self.theta0)
-
-    @cached_property
-    def r_matrix(self) -> FloatArray:
-        return _read_only(self.regularisation)
-
-    @cached_property
-    def theta0_vector(self) -> FloatArray:
-        return _read_only(self.theta0)
 
     @cached_property
     def trace_max(self) -> float:
@@ -855,7 +852,7 @@ def _cf_run(config: ConstantForgettingConfig, phi: Any, y: Any) -> RlsResult:
 
 
 @dataclass(frozen=True)
-class ExponentialResettingConfig:
+class ExponentialResettingConfig(_RegularisedPrior):
     """Exponential resetting, eq. 3.27: P_k^-1 = lambda P_{k-1}^-1 + (1 - lambda) R_inf + phi_k' phi_k.
 
     (The thesis writes phi_{k-1} in 3.27; the sample used is the one the
@@ -880,33 +877,15 @@ class ExponentialResettingConfig:
     def __post_init__(self) -> None:
         owner = "ExponentialResettingConfig"
         object.__setattr__(self, "forgetting", _check_open_unit(owner, "forgetting", self.forgetting))
-        theta0 = _check_vector(owner, "theta0", self.theta0)
-        object.__setattr__(self, "theta0", theta0)
-        n = len(theta0)
-        r = _check_spd(owner, "regularisation", self.regularisation, n)
-        object.__setattr__(self, "regularisation", r)
-        r_inf = r
+        self._check_prior(owner)
+        r_inf = self.regularisation
         if self.regularisation_inf is not None:
-            r_inf = _check_spd(owner, "regularisation_inf", self.regularisation_inf, n)
+            r_inf = _check_spd(owner, "regularisation_inf", self.regularisation_inf, self.n_params)
         object.__setattr__(self, "regularisation_inf", r_inf)
-        if not isinstance(self.mass_range, MassRange):
-            raise _bad(owner, "mass_range", self.mass_range, "a MassRange")
-
-    @property
-    def n_params(self) -> int:
-        return len(self.theta0)
-
-    @cached_property
-    def r_matrix(self) -> FloatArray:
-        return _read_only(self.regularisation)
 
     @cached_property
     def r_inf_matrix(self) -> FloatArray:
         return _read_only(self.regularisation_inf)
-
-    @cached_property
-    def theta0_vector(self) -> FloatArray:
-        return _read_only(self.theta0)
 
     @property
     def p_cov_bound(self) -> float:

@@ -248,21 +248,16 @@ class _RecurrentBody(nn.Module):
         return h  # (batch, n_steps, n)
 
 
-class SupervisorNet(nn.Module):
-    """Sequence-to-sequence reliability classifier of the RLS estimate (thesis 4.2).
+class _RecurrentNet(nn.Module):
+    """The recurrent body and the dense head that both networks share: a linear layer from the last
+    layer's cells to one output (Xavier-uniform weights, zero bias); the subclass says which steps
+    the head reads."""
 
-    ``forward`` returns logits of shape (batch, n_steps), to be trained with
-    ``BCEWithLogitsLoss`` (thesis eq. 2.25 with the sigmoid folded in, which
-    is numerically safer); :meth:`predict_proba` applies the sigmoid.
-    """
+    kind: str
 
-    kind = "supervisor"
-
-    def __init__(self, config: NetConfig = SUPERVISOR_NET) -> None:
+    def __init__(self, config: NetConfig) -> None:
         super().__init__()
         self.body = _RecurrentBody(config)
-        # Thesis 4.2: a dense layer connecting all cells of the last layer
-        # with the output at each time step.
         self.head = nn.Linear(config.hidden_units, N_OUTPUTS)
         nn.init.xavier_uniform_(self.head.weight)
         nn.init.zeros_(self.head.bias)
@@ -270,6 +265,22 @@ class SupervisorNet(nn.Module):
     @property
     def config(self) -> NetConfig:
         return self.body.config
+
+
+class SupervisorNet(_RecurrentNet):
+    """Sequence-to-sequence reliability classifier of the RLS estimate (thesis 4.2).
+
+    The head connects all cells of the last layer with the output at each
+    time step (thesis 4.2). ``forward`` returns logits of shape
+    (batch, n_steps), to be trained with ``BCEWithLogitsLoss`` (thesis
+    eq. 2.25 with the sigmoid folded in, which is numerically safer);
+    :meth:`predict_proba` applies the sigmoid.
+    """
+
+    kind = "supervisor"
+
+    def __init__(self, config: NetConfig = SUPERVISOR_NET) -> None:
+        super().__init__(config)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return self.head(self.body(x)).squeeze(-1)
@@ -279,23 +290,17 @@ class SupervisorNet(nn.Module):
         return torch.sigmoid(self.forward(x))
 
 
-class EstimatorNet(nn.Module):
-    """Sequence-to-one mass regressor (thesis 5.1); outputs the normalised mass, shape (batch,)."""
+class EstimatorNet(_RecurrentNet):
+    """Sequence-to-one mass regressor (thesis 5.1); outputs the normalised mass, shape (batch,).
+
+    The head is the fully connected layer between the output mass and the
+    hidden states of the last layer at the final time step (thesis 5.1).
+    """
 
     kind = "estimator"
 
     def __init__(self, config: NetConfig = ESTIMATOR_NET) -> None:
-        super().__init__()
-        self.body = _RecurrentBody(config)
-        # Thesis 5.1: a fully connected layer between the output mass and the
-        # hidden states of the last layer at the final time step.
-        self.head = nn.Linear(config.hidden_units, N_OUTPUTS)
-        nn.init.xavier_uniform_(self.head.weight)
-        nn.init.zeros_(self.head.bias)
-
-    @property
-    def config(self) -> NetConfig:
-        return self.body.config
+        super().__init__(config)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return self.head(self.body(x)[:, -1, :]).squeeze(-1)
