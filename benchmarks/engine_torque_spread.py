@@ -32,18 +32,16 @@ Finished steps are not rerun; delete the work folder to redo them.
 from __future__ import annotations
 
 import argparse
-import subprocess
 import sys
 import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT / "src"))
+sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from hdvmass.config import compose_params, write_params  # noqa: E402
+from regenerate import prepare_data, run  # noqa: E402
 
 SPREAD = "effects.engine_torque_spread=true"
-DATASETS = ("estimator", "truck_test")
 NO_PEDAL = ["preprocess.truck.features=[speed_mps,accel_from_speed_mps2,engine_torque_nm,engine_speed_rpm]"]
 # recipe -> (engine_torque_spread, overrides); "baseline" is table 5.1 on dvc repro's own data/, trained here,
 # so that the comparison is between runs of one CPU (weights differ from CPU to CPU, see the README)
@@ -52,27 +50,6 @@ RECIPES = {
     "no_pedal": (True, NO_PEDAL),
     "baseline": (False, []),
 }
-
-
-def run(cmd: list[str]) -> None:
-    print("+", " ".join(cmd), file=sys.stderr, flush=True)
-    proc = subprocess.run(cmd, cwd=ROOT)
-    if proc.returncode != 0:
-        raise SystemExit(f"{' '.join(cmd)} failed (rc {proc.returncode})")
-
-
-def prepare_data(work: Path) -> Path:
-    data = work / "data"
-    if (data / "prepared" / "truck_test.parquet").exists():
-        return data
-    params = compose_params([SPREAD])
-    params["datasets"] = {k: params["datasets"][k] for k in DATASETS}
-    work.mkdir(parents=True, exist_ok=True)
-    write_params(work / "params.yaml", params)
-    run([sys.executable, "stages/generate.py", "--params", str(work / "params.yaml"), "--out", str(data / "raw")])
-    run([sys.executable, "stages/preprocess.py", "--params", str(work / "params.yaml"), "--raw", str(data / "raw"),
-         "--out", str(data / "prepared")])
-    return data
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -84,7 +61,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
     work = args.work.resolve()
-    data = prepare_data(work)
+    data = prepare_data(work, [SPREAD])
     print(f"data ready in {time.perf_counter() - t0:.0f} s", file=sys.stderr, flush=True)
     for recipe in args.recipes:
         spread, overrides = RECIPES[recipe]
