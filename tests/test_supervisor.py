@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from hdvmass.errors import ConfigError
-from hdvmass.estimation.supervised import supervised_estimate
+from hdvmass.estimation import rls
+from hdvmass.estimation.supervised import rls_started, supervised_estimate
 from hdvmass.io.train_supervisor import choose_threshold, train_all
 from hdvmass.learning.checkpoint import load_checkpoint
 
@@ -37,6 +38,27 @@ def test_averaged_update_is_the_mean_of_the_last_reliable_estimates():
     np.testing.assert_array_equal(supervised_estimate(m, ok, 8000.0, 1), supervised_estimate(m, ok, 8000.0))
     full = supervised_estimate(m[:1], np.ones((1, 400), bool), 0.0, 10_000)
     np.testing.assert_allclose(full[0], np.cumsum(m[0]) / np.arange(1, 401), rtol=1e-12)
+
+
+def test_nothing_is_reliable_while_the_rls_holds_its_prior():
+    # eq. 4.1 on a 12 t truck: a = F / m, theta = 1/m; no drive force for 3 s, then excitation
+    rng = np.random.default_rng(5)
+    force_n = np.concatenate([np.zeros(300), 4000 + 2000 * rng.random(700)])[None]
+    accel_mps2 = force_n / 12_000.0 + 0.002 * rng.standard_normal(force_n.shape)
+    m_hat = rls.run(rls.SlidingWindowConfig(window_samples=500, theta0=1e-4), force_n, accel_mps2).mass_kg
+    started = rls_started(m_hat)
+    first = int(np.argmax(started[0]))
+    # the hold keeps the prior exactly until the window's data carry the estimate, which takes excitation
+    assert 300 <= first < 400
+    np.testing.assert_array_equal(m_hat[0, :first], 10_000.0)
+    assert started[0, first:].all() and not started[0, :first].any()
+    # a supervisor that flags everything adopts the prior without the mask, never with it
+    flag = np.ones_like(started)
+    assert supervised_estimate(m_hat, flag, 9_000.0, 50)[0, 0] == 10_000.0
+    masked = supervised_estimate(m_hat, flag & started, 9_000.0, 50)[0]
+    assert np.all(masked[: first] == 9_000.0) and np.all(np.abs(masked[first:] / 12_000.0 - 1.0) < 0.05)
+    with pytest.raises(ValueError, match="n_steps"):
+        rls_started(np.ones((2, 0)))
 
 
 @pytest.mark.parametrize("bad", [0, -1, 2.5, True])

@@ -55,6 +55,22 @@ def supervised_estimate(mass_hat_kg: np.ndarray, reliable: np.ndarray, start_mas
     return out.reshape(m.shape)
 
 
+def rls_started(mass_hat_kg: np.ndarray) -> np.ndarray:
+    """(n, T) True from the first sample whose RLS estimate differs from the run's first one.
+
+    The sliding-window RLS holds its prior theta_0 until the window's data
+    carry the estimate (``SlidingWindowConfig.min_data_weight``), so its
+    first value is the prior and it stays there, exactly, until the RLS has
+    an estimate of its own. A supervisor trained on runs whose mass happens to
+    be the prior's can flag that stretch; the estimate then adopts the prior
+    as if it had been measured. Before this mask turns True there is nothing
+    to supervise."""
+    m = np.asarray(mass_hat_kg, dtype=float)
+    if m.ndim < 1 or m.shape[-1] == 0:
+        raise ValueError(f"mass_hat_kg has shape {m.shape}: expected (..., n_steps) with n_steps >= 1")
+    return np.maximum.accumulate(m != m[..., :1], axis=-1)
+
+
 def average_samples(average_s: float, rate_hz: float) -> int:
     """Reliable samples in ``average_s`` seconds at ``rate_hz`` (at least 1: 0 s is the thesis's update)."""
     if not np.isfinite(average_s) or average_s < 0:

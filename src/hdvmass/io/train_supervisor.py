@@ -21,7 +21,7 @@ from hdvmass.dataprep.tables import to_wide
 from hdvmass.errors import ConfigError
 from hdvmass.estimation.labelling import estimate_mass_and_regressors, excitation_features
 from hdvmass.estimation.regressors import REQUIRED
-from hdvmass.estimation.supervised import average_samples, supervised_estimate
+from hdvmass.estimation.supervised import average_samples, rls_started, supervised_estimate
 from hdvmass.io import tracking
 from hdvmass.io.json_safe import finite_or_none
 from hdvmass.io.parquet import read_dataset, scenario_table
@@ -235,8 +235,10 @@ def supervised_wltc(model, norm, inputs, wltc, rate_out, thr, sp, params) -> tup
     flag = np.repeat(proba >= thr, k)[: x.shape[0]]
     flag = np.pad(flag, (0, x.shape[0] - flag.size), mode="edge")
     usable = w["usable"][0].astype(bool)
-    reliable = flag & usable  # in normal use the supervisor only runs inside the selection criteria
     m_rls = w["mass_hat_kg"][0]
+    # in normal use the supervisor only runs inside the selection criteria, and only once the RLS has left
+    # its prior (``hdvmass estimate`` asks the same through the RLS's std)
+    reliable = flag & usable & rls_started(m_rls)
     n_avg = average_samples(average_reliable_s(sp), rate_in)
     m_sup = supervised_estimate(m_rls[None], reliable[None], float(sp["start_mass_kg"]), n_avg)[0]
     err_rls = np.abs(m_rls - m_true) / m_true * 100
