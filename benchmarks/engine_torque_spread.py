@@ -20,7 +20,11 @@ This script
    and seed, with the same override, so the std calibration and the grid
    logs simulate the same engine (about 6 min per recipe and four seeds);
    ``baseline`` trains table 5.1 on ``dvc repro``'s own ``data/`` (the gain
-   error on the report only) on the same seeds, for a comparison within one CPU.
+   error on the report only) on the same seeds, for a comparison within one CPU;
+4. runs the supervisor's RLS (``rls`` in ``params.yaml``) over the whole WLTC
+   run at 12 t of both ``truck_test`` sets, which says whether the RLS, which
+   reads only the reported torque, sees the two models alike
+   (``OUT/rls_wltc.json``; needs ``dvc repro``'s ``data/raw``).
 
     python benchmarks/engine_torque_spread.py [--seeds 20240614 1 2 3] [--recipes default no_pedal baseline]
         [--work build/engine_torque_spread] [--out benchmarks/results/engine_torque_spread]
@@ -32,12 +36,14 @@ Finished steps are not rerun; delete the work folder to redo them.
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
+sys.path.insert(0, str(ROOT / "src"))
 
 from regenerate import prepare_data, run  # noqa: E402
 
@@ -50,6 +56,25 @@ RECIPES = {
     "no_pedal": (True, NO_PEDAL),
     "baseline": (False, []),
 }
+
+
+def rls_wltc(raw_dirs: dict[str, Path]) -> dict:
+    """The sliding-window RLS over the whole WLTC run at 12 t of each ``truck_test``: final and mean error."""
+    import numpy as np
+
+    from hdvmass.config import load_params
+    from hdvmass.io.train_supervisor import wltc_run
+
+    params = load_params(ROOT / "params.yaml")
+    out = {}
+    for name, raw in raw_dirs.items():
+        run_ = wltc_run(params, raw)
+        m_hat, mass = run_["signals"]["mass_hat_kg"][0], run_["mass_kg"]
+        err = np.abs(m_hat / mass - 1.0) * 100.0
+        # the mean once the first window has filled, as the rls_label report takes it
+        after = np.arange(err.size) >= int(float(params["rls"]["window_s"]) * run_["rate_hz"])
+        out[name] = {"final_abs_pct_err": float(err[-1]), "mean_abs_pct_err_after_window": float(err[after].mean())}
+    return out
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -71,6 +96,11 @@ def main(argv: list[str] | None = None) -> int:
         run([sys.executable, "benchmarks/truck_rate_seeds.py", "--rates", "5", "--seeds", *map(str, args.seeds),
              "--work", str(work / recipe), "--data", str(data if spread else ROOT / "data"),
              "--json", str(args.out / f"{recipe}.json"), *(["--set", *sets] if sets else [])])
+    if (ROOT / "data" / "raw" / "truck_test.parquet").exists():
+        result = rls_wltc({"report_only": ROOT / "data" / "raw", "engine_torque_spread": data / "raw"})
+        args.out.mkdir(parents=True, exist_ok=True)
+        (args.out / "rls_wltc.json").write_text(json.dumps(result, indent=1) + "\n")
+        print(f"RLS on the WLTC at 12 t: {result}", file=sys.stderr)
     print(f"done in {time.perf_counter() - t0:.0f} s", file=sys.stderr)
     return 0
 
