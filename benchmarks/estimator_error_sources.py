@@ -1,6 +1,7 @@
 """Where the truck networks' test errors come from: the per-run sensor draws of the WLTC test runs.
 
-For each checkpoint (and, given several, their mean), the T1-T6 errors on the
+For each checkpoint (and, given several, their mean, and the worst T1-T4 max
+over the means of every smaller subset of two or more), the T1-T6 errors on the
 prepared ``truck_test`` windows inside the network's range and the
 correlation of the T1-T4 signed errors with each run's accelerometer bias
 and ECU torque gain error (both drawn per run by the simulator and kept in
@@ -15,6 +16,7 @@ limited by that sensor, not by its training.
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 from pathlib import Path
 
@@ -72,7 +74,15 @@ def main() -> None:
     if len(tables) > 1 and len(ranges) == 1:
         mean = tables[0].copy()
         mean["mass_hat_kg"] = np.mean([t["mass_hat_kg"].to_numpy() for t in tables], axis=0)
-        results["mean of the checkpoints"] = summary(mean, ranges.pop())
+        rng = ranges.pop()
+        results["mean of the checkpoints"] = summary(mean, rng)
+        # every smaller mean too (each subset of two or more), so that one lucky set of members does not make it
+        worst = {}
+        for size in range(2, len(tables)):
+            for idx in itertools.combinations(range(len(tables)), size):
+                mean["mass_hat_kg"] = np.mean([tables[i]["mass_hat_kg"].to_numpy() for i in idx], axis=0)
+                worst[size] = max(worst.get(size, 0.0), summary(mean, rng)["t1_t4_max_abs_pct"])
+        results["worst t1_t4_max_abs_pct over the means of n checkpoints"] = {str(k): v for k, v in worst.items()}
     print(json.dumps(results, indent=1))
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
