@@ -45,7 +45,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
 sys.path.insert(0, str(ROOT / "src"))
 
-from regenerate import prepare_data, run  # noqa: E402
+from regenerate import SEEDS, prepare_data, train_n4_seeds  # noqa: E402
 
 SPREAD = "effects.engine_torque_spread=true"
 NO_PEDAL = ["preprocess.truck.features=[speed_mps,accel_from_speed_mps2,engine_torque_nm,engine_speed_rpm]"]
@@ -79,7 +79,7 @@ def rls_wltc(raw_dirs: dict[str, Path]) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seeds", type=int, nargs="+", default=[20240614, 1, 2, 3])
+    ap.add_argument("--seeds", type=int, nargs="+", default=list(SEEDS))
     ap.add_argument("--recipes", nargs="+", default=list(RECIPES), choices=sorted(RECIPES))
     ap.add_argument("--work", type=Path, default=ROOT / "build" / "engine_torque_spread")
     ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "engine_torque_spread")
@@ -93,9 +93,7 @@ def main(argv: list[str] | None = None) -> int:
         if not spread and not (ROOT / "data" / "prepared" / "truck_test.parquet").exists():
             raise SystemExit(f"recipe {recipe!r} trains on dvc repro's data/prepared, which is missing: run dvc repro")
         sets = [SPREAD, *overrides] if spread else overrides
-        run([sys.executable, "benchmarks/truck_rate_seeds.py", "--rates", "5", "--seeds", *map(str, args.seeds),
-             "--work", str(work / recipe), "--data", str(data if spread else ROOT / "data"),
-             "--json", str(args.out / f"{recipe}.json"), *(["--set", *sets] if sets else [])])
+        train_n4_seeds(args.seeds, work / recipe, data if spread else ROOT / "data", args.out / f"{recipe}.json", sets)
     if (ROOT / "data" / "raw" / "truck_test.parquet").exists():
         result = rls_wltc({"report_only": ROOT / "data" / "raw", "engine_torque_spread": data / "raw"})
         args.out.mkdir(parents=True, exist_ok=True)

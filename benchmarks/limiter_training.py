@@ -38,7 +38,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from regenerate import prepare_data, run  # noqa: E402
+from regenerate import SEEDS, prepare_data, train_n4_seeds  # noqa: E402
 
 # the thesis profile's initial speeds (conf/profile/thesis.yaml) with one added
 RECIPES = {
@@ -49,7 +49,7 @@ RECIPES = {
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--seeds", type=int, nargs="+", default=[20240614, 1, 2, 3])
+    ap.add_argument("--seeds", type=int, nargs="+", default=list(SEEDS))
     ap.add_argument("--recipes", nargs="+", default=list(RECIPES), choices=sorted(RECIPES))
     ap.add_argument("--work", type=Path, default=ROOT / "build" / "limiter_training")
     ap.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "limiter_training")
@@ -60,9 +60,7 @@ def main(argv: list[str] | None = None) -> int:
         work = (args.work / recipe).resolve()
         data = prepare_data(work, [override])
         print(f"{recipe}: data ready after {time.perf_counter() - t0:.0f} s", file=sys.stderr, flush=True)
-        run([sys.executable, "benchmarks/truck_rate_seeds.py", "--rates", "5", "--seeds", *map(str, args.seeds),
-             "--work", str(work / "n4"), "--data", str(data), "--json", str(args.out / f"{recipe}.json"),
-             "--set", override])
+        train_n4_seeds(args.seeds, work / "n4", data, args.out / f"{recipe}.json", [override])
     print(f"done in {time.perf_counter() - t0:.0f} s", file=sys.stderr)
     return 0
 

@@ -1,4 +1,5 @@
-"""Generate and preprocess N4's two datasets (``estimator``, ``truck_test``) under extra Hydra overrides.
+"""Generate and preprocess N4's two datasets (``estimator``, ``truck_test``) under extra Hydra overrides,
+and train N4 on them over the seed study's seeds.
 
 Shared by the benchmarks that train N4 on data ``dvc repro`` does not make
 (``engine_torque_spread.py``, ``limiter_training.py``): it composes
@@ -23,6 +24,7 @@ sys.path.insert(0, str(ROOT / "src"))
 from hdvmass.config import compose_params, load_params, write_params  # noqa: E402
 
 DATASETS = ("estimator", "truck_test")
+SEEDS = (20240614, 1, 2, 3)  # the seed study's: the configured seed and three more
 
 
 def run(cmd: list[str]) -> None:
@@ -48,3 +50,12 @@ def prepare_data(work: Path, overrides: list[str]) -> Path:
     run([sys.executable, "stages/preprocess.py", "--params", str(work / "params.yaml"), "--raw", str(data / "raw"),
          "--out", str(data / "prepared")])
     return data
+
+
+def train_n4_seeds(seeds: list[int], work: Path, data: Path, json_path: Path, overrides: list[str]) -> None:
+    """Table 5.1's N4 at 5 Hz on each seed, trained on ``data`` (raw/ and prepared/) by ``truck_rate_seeds.py``
+    with ``overrides`` (those the data were generated with, so that its std calibration and grid logs simulate
+    the same vehicle); rows in ``json_path``."""
+    run([sys.executable, "benchmarks/truck_rate_seeds.py", "--rates", "5", "--seeds", *map(str, seeds),
+         "--work", str(work), "--data", str(data), "--json", str(json_path),
+         *(["--set", *overrides] if overrides else [])])
