@@ -60,20 +60,15 @@ RECIPES = {
 
 def rls_wltc(raw_dirs: dict[str, Path]) -> dict:
     """The sliding-window RLS over the whole WLTC run at 12 t of each ``truck_test``: final and mean error."""
-    import numpy as np
-
     from hdvmass.config import load_params
-    from hdvmass.io.train_supervisor import wltc_run
+    from hdvmass.io.train_supervisor import wltc_rls_errors, wltc_run
 
     params = load_params(ROOT / "params.yaml")
     out = {}
     for name, raw in raw_dirs.items():
-        run_ = wltc_run(params, raw)
-        m_hat, mass = run_["signals"]["mass_hat_kg"][0], run_["mass_kg"]
-        err = np.abs(m_hat / mass - 1.0) * 100.0
-        # the mean once the first window has filled, as the rls_label report takes it
-        after = np.arange(err.size) >= int(float(params["rls"]["window_s"]) * run_["rate_hz"])
-        out[name] = {"final_abs_pct_err": float(err[-1]), "mean_abs_pct_err_after_window": float(err[after].mean())}
+        e = wltc_rls_errors(wltc_run(params, raw), float(params["rls"]["window_s"]))
+        out[name] = {"final_abs_pct_err": e["rls_final_abs_pct_err"],
+                     "mean_abs_pct_err_after_window": e["rls_mean_abs_pct_err"]}
     return out
 
 

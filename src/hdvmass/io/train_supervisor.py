@@ -219,6 +219,15 @@ def wltc_run(params: dict[str, Any], raw_dir: Path) -> dict[str, Any]:
     return {"signals": w, "rate_hz": rate, "mass_kg": float(run["mass_kg"].iloc[0])}
 
 
+def wltc_rls_errors(wltc: dict[str, Any], window_s: float) -> dict[str, float]:
+    """The RLS alone over the WLTC run of :func:`wltc_run`: its final abs % error, and its mean once the
+    first window (``window_s``) has filled."""
+    m_rls, m_true = wltc["signals"]["mass_hat_kg"][0], wltc["mass_kg"]
+    err = np.abs(m_rls - m_true) / m_true * 100
+    after = np.arange(err.size) >= int(float(window_s) * wltc["rate_hz"])
+    return {"rls_final_abs_pct_err": float(err[-1]), "rls_mean_abs_pct_err": float(err[after].mean())}
+
+
 def supervised_wltc(model, norm, inputs, wltc, rate_out, thr, sp, params) -> tuple[dict[str, float], dict]:
     from hdvmass.dataprep.resample import resample_continuous
 
@@ -243,10 +252,8 @@ def supervised_wltc(model, norm, inputs, wltc, rate_out, thr, sp, params) -> tup
     m_sup = supervised_estimate(m_rls[None], reliable[None], float(sp["start_mass_kg"]), n_avg)[0]
     err_rls = np.abs(m_rls - m_true) / m_true * 100
     err_sup = np.abs(m_sup - m_true) / m_true * 100
-    after = np.arange(x.shape[0]) >= int(float(params["rls"]["window_s"]) * rate_in)
     metrics = {
-        "rls_final_abs_pct_err": float(err_rls[-1]),
-        "rls_mean_abs_pct_err": float(err_rls[after].mean()),
+        **wltc_rls_errors(wltc, float(params["rls"]["window_s"])),
         "supervised_final_abs_pct_err": float(err_sup[-1]),
         # the supervised estimate wherever it is flagged reliable; the RLS itself there is what figure 4.1's
         # update (average_reliable_s = 0) would give
