@@ -26,7 +26,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
 from hdvmass.config import load_params  # noqa: E402
-from hdvmass.io.evaluate import _wltc_gain_metrics, _whole_cycle_gain, supervisor_checkpoint_path  # noqa: E402
+from hdvmass.io.evaluate import wltc_gain_metrics, whole_cycle_gain, supervisor_checkpoint_path  # noqa: E402
 from hdvmass.io.parquet import read_metadata  # noqa: E402
 from hdvmass.io.train_supervisor import supervised_wltc, wltc_run  # noqa: E402
 from hdvmass.learning.checkpoint import load_checkpoint  # noqa: E402
@@ -48,7 +48,7 @@ def main(argv: list[str] | None = None) -> dict:
     sp = params["supervisor"]
     wltc = wltc_run(params, args.raw)
     wltc_path = args.raw / f"{sp['wltc_dataset']}.parquet"
-    gain = _whole_cycle_gain(wltc_path)
+    gain = whole_cycle_gain(wltc_path)
     vehicle = read_metadata(wltc_path)["vehicle"]["name"]
     rows: dict[str, dict[str, dict[str, float]]] = {}
     for variant, vcfg in sp["variants"].items():
@@ -61,7 +61,7 @@ def main(argv: list[str] | None = None) -> dict:
             sp_w["average_reliable_s"] = float(window_s)
             metrics, trace = supervised_wltc(ckpt.model, ckpt.input_normaliser, list(vcfg["inputs"]), wltc, rate, thr,
                                              sp_w, params)
-            metrics.update(_wltc_gain_metrics(trace, gain))
+            metrics.update(wltc_gain_metrics(trace, gain))
             rows[variant][f"{window_s:g}"] = {k: float(metrics[k]) for k in KEYS}
             r = rows[variant][f"{window_s:g}"]
             print(f"{variant:10s} average {window_s:5g} s: max where reliable {r[KEYS[0]]:6.2f} % "

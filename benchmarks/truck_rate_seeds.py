@@ -92,17 +92,17 @@ def torque_floor_t1_t4(model: Path, prepared: Path, raw: Path) -> dict:
     import numpy as np
 
     from hdvmass.evaluation.torque_floor import floor_summary, run_gains
-    from hdvmass.io.evaluate import _predict_windows, _window_sensitivity
+    from hdvmass.io.evaluate import predict_windows, window_sensitivity
     from hdvmass.io.parquet import read_metadata
     from hdvmass.io.train_estimator import _load_estimator
     from hdvmass.learning.estimator_eval import in_range
 
     test = prepared / "truck_test.parquet"
     ckpt = _load_estimator(model)
-    m, m_hat, _, extra = _predict_windows(ckpt, test, ("segment", "scenario_id", "t_s"))
+    m, m_hat, _, extra = predict_windows(ckpt, test, ("segment", "scenario_id", "t_s"))
     meta = read_metadata(test)
     gain = run_gains(extra["scenario_id"], meta["scenarios"], str(test))
-    k = _window_sensitivity(raw / "truck_test.parquet", extra["scenario_id"], extra["t_s"],
+    k = window_sensitivity(raw / "truck_test.parquet", extra["scenario_id"], extra["t_s"],
                             float(meta["sequence_s"]), m)
     lo, hi = float(ckpt.label_normaliser.x_min[0]), float(ckpt.label_normaliser.x_max[0])
     sel = in_range(m, lo, hi) & (extra["segment"].astype(int) <= 4)
@@ -110,7 +110,7 @@ def torque_floor_t1_t4(model: Path, prepared: Path, raw: Path) -> dict:
     err = (m_hat / m - 1.0) * 100.0
     i = int(np.argmax(np.abs(err)))
     # eval-mode error on N4's own training windows, against its validation error: over-fitting or not
-    mt, mt_hat, split, _ = _predict_windows(ckpt, prepared / "estimator_R4.parquet")
+    mt, mt_hat, split, _ = predict_windows(ckpt, prepared / "estimator_R4.parquet")
     train = split == "train"
     history = ckpt.extra["history"]["val_mape_pct"]
     return {**floor_summary(m, m_hat, gain, "t1_t4", k),

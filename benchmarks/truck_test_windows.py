@@ -23,7 +23,7 @@ import numpy as np
 import pandas as pd
 
 from hdvmass.evaluation.torque_floor import run_gains
-from hdvmass.io.evaluate import _window_sensitivity
+from hdvmass.io.evaluate import window_sensitivity
 from hdvmass.io.parquet import read_metadata, scenario_table
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -46,7 +46,7 @@ def main(argv: list[str] | None = None) -> int:
     meta = read_metadata(args.prepared)
     length_s = float(meta["sequence_s"])
     sid = win["scenario_id"].to_numpy()
-    k = _window_sensitivity(args.raw, sid, win["t_s"].to_numpy(), length_s, win["mass_kg"].to_numpy())
+    k = window_sensitivity(args.raw, sid, win["t_s"].to_numpy(), length_s, win["mass_kg"].to_numpy())
     g = run_gains(sid, meta["scenarios"], str(args.prepared))
     seg = win["segment"].to_numpy().astype(int)
     segments = {}

@@ -66,14 +66,14 @@ def test_comparison_puts_the_torque_gain_floor_beside_the_figure():
 
 
 def test_wltc_metrics_give_the_spread_over_the_reliable_samples():
-    from hdvmass.io.evaluate import _wltc_gain_metrics
+    from hdvmass.io.evaluate import wltc_gain_metrics
 
     m = 12000.0
     err_pct = np.array([0.0, 1.0, 2.0, 4.0, 10.0])
     # the figures are the supervised estimate's (what a user reads), not the RLS's beneath it
     trace = {"m_sup": m * (1 + err_pct / 100), "m_rls": np.full(5, 2 * m), "mass_kg": m,
              "reliable": np.array([True, True, True, True, False])}
-    out = _wltc_gain_metrics(trace, 0.02)
+    out = wltc_gain_metrics(trace, 0.02)
     assert out["torque_gain_error_pct"] == pytest.approx(2.0)
     assert out["supervised_share_within_3pct_reliable"] == pytest.approx(0.75)  # the 10 % sample is not reliable
     assert out["supervised_p95_abs_pct_err_reliable"] == pytest.approx(np.percentile([0, 1, 2, 4], 95))

@@ -32,7 +32,8 @@ from hdvmass.io.atomic import atomic_save
 from hdvmass.io.json_safe import finite_or_none
 from hdvmass.io.parquet import read_dataset, read_metadata
 
-__all__ = ["evaluate_all"]
+__all__ = ["evaluate_all", "predict_windows", "supervisor_checkpoint_path", "whole_cycle_gain", "window_sensitivity",
+           "wltc_gain_metrics"]
 
 
 def _say(msg: str) -> None:
@@ -60,7 +61,7 @@ def supervisor_checkpoint_path(models_dir: Path, variant: str) -> Path:
     return models_dir / ("supervisor.pt" if variant == "thesis" else f"supervisor_{variant}.pt")
 
 
-def _whole_cycle_gain(path: Path) -> float:
+def whole_cycle_gain(path: Path) -> float:
     """The ECU torque gain error drawn for the whole-cycle WLTC run (the floor of its figures)."""
     from hdvmass.evaluation.torque_floor import run_gains
 
@@ -71,7 +72,7 @@ def _whole_cycle_gain(path: Path) -> float:
     return float(run_gains(np.array([whole[0]["scenario_id"]]), scenarios, str(path))[0])
 
 
-def _wltc_gain_metrics(trace: Mapping[str, Any], gain: float) -> dict[str, float]:
+def wltc_gain_metrics(trace: Mapping[str, Any], gain: float) -> dict[str, float]:
     """The WLTC run's torque gain error, the error against the torque-implied mass where flagged reliable,
     and the spread of the error over the reliable samples."""
     from hdvmass.evaluation.torque_floor import torque_implied_abs_pct_error
@@ -103,7 +104,7 @@ def evaluate_supervisors(params: Mapping[str, Any], labelled_dir: Path, raw_dir:
     sp = params["supervisor"]
     _say("supervisor: RLS over the whole WLTC class 2 run at 12 t")
     wltc = wltc_run(params, raw_dir)
-    wltc_gain = _whole_cycle_gain(raw_dir / f"{sp['wltc_dataset']}.parquet")
+    wltc_gain = whole_cycle_gain(raw_dir / f"{sp['wltc_dataset']}.parquet")
     unseen_table, unseen_meta = read_dataset(labelled_dir / f"{sp['unseen_dataset']}.parquet")
     out: dict[str, Any] = {}
     for variant, vcfg in sp["variants"].items():
@@ -126,7 +127,7 @@ def evaluate_supervisors(params: Mapping[str, Any], labelled_dir: Path, raw_dir:
         p_unseen = predict(ckpt.model, norm.transform(ux.x))
         unseen_mass = ux.windows["mass_kg"].to_numpy()
         wltc_metrics, trace = supervised_wltc(ckpt.model, norm, inputs, wltc, rate, thr, sp, params)
-        wltc_metrics.update(_wltc_gain_metrics(trace, wltc_gain))
+        wltc_metrics.update(wltc_gain_metrics(trace, wltc_gain))
         history = ckpt.extra.get("history")
         supervisor_figures(figures_dir, variant, history, x_test, y_test, p_test, arr, norm, inputs, thr, trace)
         _write_csv(plots_dir / "training" / f"supervisor_{variant}.csv", _history_table(history, path))
@@ -165,7 +166,7 @@ def evaluate_supervisors(params: Mapping[str, Any], labelled_dir: Path, raw_dir:
 # ---------------------------------------------------------------------------
 
 
-def _predict_windows(ckpt, path: Path, extra_columns: tuple[str, ...] = ()):
+def predict_windows(ckpt, path: Path, extra_columns: tuple[str, ...] = ()):
     """Per window of ``path`` (re-windowed to the network's length): true mass, estimate, split, extras."""
     from hdvmass.io.train_estimator import load_estimator_data
     from hdvmass.learning.estimator_data import predict_mass_kg, rewindow
@@ -177,7 +178,7 @@ def _predict_windows(ckpt, path: Path, extra_columns: tuple[str, ...] = ()):
             {c: data.extra[c][parent] for c in extra_columns})
 
 
-def _window_sensitivity(raw_path: Path, scenario_id: np.ndarray, t_start_s: np.ndarray, length_s: float,
+def window_sensitivity(raw_path: Path, scenario_id: np.ndarray, t_start_s: np.ndarray, length_s: float,
                         mass_kg: np.ndarray) -> np.ndarray:
     """Per window: how strongly a torque gain error moves its least-squares mass (``gain_sensitivity``),
     from the simulator's true traction force and acceleration over the window's time span."""
@@ -229,7 +230,7 @@ def evaluate_estimators(models_dir: Path, prepared_dir: Path, figures_dir: Path,
         res: dict[str, Any] = {"parameter_count_thesis": parameter_count_thesis(ckpt.net_config)}
         if ckpt.vehicle == "truck":
             test_path = prepared_dir / "truck_test.parquet"
-            m, m_hat, _, extra = _predict_windows(ckpt, test_path, ("segment", "scenario_id", "t_s"))
+            m, m_hat, _, extra = predict_windows(ckpt, test_path, ("segment", "scenario_id", "t_s"))
             seg = extra["segment"].astype(int)
             test_meta = read_metadata(test_path)
             gain = run_gains(extra["scenario_id"], test_meta["scenarios"], str(test_path))
@@ -237,7 +238,7 @@ def evaluate_estimators(models_dir: Path, prepared_dir: Path, figures_dir: Path,
             # network on shorter sequences gets the sensitivity of the window its pieces came from
             key = (extra["scenario_id"].tobytes(), extra["t_s"].tobytes())
             if key not in sensitivity:
-                sensitivity[key] = _window_sensitivity(raw_dir / "truck_test.parquet", extra["scenario_id"],
+                sensitivity[key] = window_sensitivity(raw_dir / "truck_test.parquet", extra["scenario_id"],
                                                        extra["t_s"], float(test_meta["sequence_s"]), m)
             k = sensitivity[key]
             lo, hi = float(ckpt.label_normaliser.x_min[0]), float(ckpt.label_normaliser.x_max[0])
@@ -269,7 +270,7 @@ def evaluate_estimators(models_dir: Path, prepared_dir: Path, figures_dir: Path,
             error_vs_load[name] = load
         else:
             dataset = str(ckpt.extra.get("dataset", "bus_train"))
-            m, m_hat, split, _ = _predict_windows(ckpt, prepared_dir / f"{dataset}.parquet")
+            m, m_hat, split, _ = predict_windows(ckpt, prepared_dir / f"{dataset}.parquet")
             for which, figure in (("train", ""), ("val", "5.11")):
                 sel = split == which
                 if not sel.any():
@@ -280,7 +281,7 @@ def evaluate_estimators(models_dir: Path, prepared_dir: Path, figures_dir: Path,
                 if figure:
                     ef.bus_windows_figure(figures_dir, "validation", m[sel], m_hat[sel], figure)
             test_path = prepared_dir / "bus_test.parquet"
-            m, m_hat, _, extra = _predict_windows(ckpt, test_path, ("scenario_id",))
+            m, m_hat, _, extra = predict_windows(ckpt, test_path, ("scenario_id",))
             gain = run_gains(extra["scenario_id"], read_metadata(test_path)["scenarios"], str(test_path))
             e = abs_pct_error(m, m_hat)
             res.update({
