@@ -57,6 +57,13 @@ ROWS = {"none (thesis eq. 4.1)": None, "0.5 x default": 0.5, "default": 1.0, "2 
         "no prior (free intercept)": 1.0e5}
 
 
+def exact_torque_vehicle() -> VehicleParams:
+    """The truck's file as a user describes a log with an exact ECU torque: no torque latency."""
+    raw = yaml.safe_load((ROOT / "conf" / "vehicle" / "truck.yaml").read_text())
+    raw["sensors"]["engine_torque_nm"]["delay_s"] = 0.0
+    return VehicleParams.from_dict(raw)
+
+
 def log_sets(veh: VehicleParams, seed: int) -> dict[str, list]:
     rng = np.random.default_rng(seed)
     pedal, exact = [], []
@@ -94,9 +101,7 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     veh = load_vehicle("truck")
     default_prior = RlsSensorConfig(offset="pooled").offset_prior(veh)
-    raw = yaml.safe_load((ROOT / "conf" / "vehicle" / "truck.yaml").read_text())
-    raw["sensors"]["engine_torque_nm"]["delay_s"] = 0.0
-    exact_veh = VehicleParams.from_dict(raw)
+    exact_veh = exact_torque_vehicle()
     sup = load_checkpoint(args.supervisor, expected_kind="supervisor", expected_vehicle=veh.name)
     settings = SupervisorSettings.from_checkpoint(sup)
     sets = log_sets(veh, args.seed)
