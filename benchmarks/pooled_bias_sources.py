@@ -12,7 +12,12 @@ torque-implied mass m (1 + g), g the run's torque gain error:
   for the driven wheels' slip s = F / (C_x F_z,driven) that the wheel-speed
   signal carries (C_x the tyres' slip stiffness, s the driven axle's load
   share), so that y's kinematic acceleration is the vehicle's, not the
-  wheels'.
+  wheels';
+* ``pooled_speed_corrected``: the same slip taken off the speed before it is
+  differentiated instead (y less the slip's share of the acceleration,
+  :func:`hdvmass.sensor.slip.slip_acceleration_mps2`, modelled at the
+  running RLS mass; the sensor's ``--slip-correction``): a correction of y,
+  not of the regressor.
 
 Effect sets: every simulator effect on, and the same with the tyre slip off
 (where the slip term has nothing to correct).
@@ -43,7 +48,9 @@ from hdvmass.sensor.batch import rls_core, rls_required  # noqa: E402
 from hdvmass.sensor.config import RlsSensorConfig  # noqa: E402
 from hdvmass.sensor.log_check import check_log  # noqa: E402
 from hdvmass.sensor.simlogs import random_pedal_logs, wltc_logs  # noqa: E402
+from hdvmass.sensor.slip import slip_acceleration_mps2  # noqa: E402
 
+FITS = ("one_parameter", "pooled", "pooled_slip_corrected", "pooled_speed_corrected")
 POOLED = RlsSensorConfig(update="pooled", regressors=RegressorConfig(exclude_pedal_released=True))
 
 
@@ -57,15 +64,19 @@ def _fits(df, vehicle: VehicleParams) -> dict[str, float]:
     vf = np.nan_to_num(log.signals["speed_mps"][None] * reg.f_traction_n)
     psi = smooth_derivative(vf, log.rate_hz, cfg.derivative_window_s, cfg.derivative_polyorder)[0]
     psi = psi / (ty.slip_stiffness * ty.driven_axle_load_share * G_MPS2)
-    use = core.used & np.isfinite(psi)
+    grade = log.signals["grade_rad"] if "grade_rad" in log.signals else 0.0
+    slip_acc = slip_acceleration_mps2(log.signals["speed_mps"], reg.f_traction_n[0], core.mass_kg, grade, ty,
+                                      log.rate_hz, cfg)
+    use = core.used & np.isfinite(psi) & np.isfinite(slip_acc)
     phi, y = core.phi_n[use], core.y_mps2[use]
 
-    def two(p: np.ndarray) -> float:
+    def two(p: np.ndarray, y: np.ndarray = y) -> float:
         th, *_ = np.linalg.lstsq(np.c_[p, np.ones_like(p)], y, rcond=None)
         return 1.0 / th[0]
 
     return {"one_parameter": float((phi @ phi) / (phi @ y)), "pooled": two(phi),
-            "pooled_slip_corrected": two(phi + psi[use]), "used_share": float(use.mean())}
+            "pooled_slip_corrected": two(phi + psi[use]), "pooled_speed_corrected": two(phi, y - slip_acc[use]),
+            "used_share": float(use.mean())}
 
 
 def _run_set(logs, vehicle: VehicleParams) -> dict:
@@ -75,9 +86,9 @@ def _run_set(logs, vehicle: VehicleParams) -> dict:
         ref = sc["mass_kg"] * (1.0 + sc["torque_gain_error"])
         rows.append({"mass_kg": sc["mass_kg"], "gain_error": sc["torque_gain_error"],
                      "torque_offset_nm": sc["torque_offset_nm"], "used_share": f["used_share"],
-                     **{k: 100.0 * (f[k] / ref - 1.0) for k in ("one_parameter", "pooled", "pooled_slip_corrected")}})
+                     **{k: 100.0 * (f[k] / ref - 1.0) for k in FITS}})
     out: dict = {"n_runs": len(rows)}
-    for k in ("one_parameter", "pooled", "pooled_slip_corrected"):
+    for k in FITS:
         e = np.array([r[k] for r in rows])
         out[k] = {"mean_pct": float(e.mean()), "std_pct": float(e.std()), "max_abs_pct": float(np.abs(e).max())}
     out["runs"] = [{k: round(float(v), 4) for k, v in r.items()} for r in rows]
@@ -109,7 +120,7 @@ def main(argv: list[str] | None = None) -> int:
     args.out.write_text(json.dumps(result, indent=1) + "\n")
     for name, r in result["sets"].items():
         print(name, {k: {kk: round(vv, 2) for kk, vv in r[k].items()}
-                     for k in ("one_parameter", "pooled", "pooled_slip_corrected")})
+                     for k in FITS})
     return 0
 
 

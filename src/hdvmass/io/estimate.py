@@ -144,7 +144,7 @@ def write_trace(path: str | os.PathLike[str], table: pd.DataFrame) -> Path:
 def estimate_file(log_path: str | os.PathLike[str], vehicle: str, method: str, model: str | None = None,
                   out: str | os.PathLike[str] | None = None, rls_variant: str = "sliding_window",
                   max_gap_s: float = 0.2, average_s: float | None = None, update: str = "window",
-                  offset: str | None = None):
+                  offset: str | None = None, slip_correction: bool = False):
     """The virtual sensor over one log file; returns the :class:`~hdvmass.sensor.batch.EstimateTrace`.
 
     ``update`` (``--method rls`` only): ``"window"``, the RLS's own estimate, or ``"pooled"``, one fit
@@ -155,6 +155,9 @@ def estimate_file(log_path: str | os.PathLike[str], vehicle: str, method: str, m
     RLS (:attr:`~hdvmass.sensor.config.RlsSensorConfig.offset`), ``"none"`` fits eq. 4.1 as the thesis writes
     it; None: ``"pooled"`` for the supervised RLS (``"none"`` with Vahidi's variant, which has its own
     constant term), ``"none"`` for the plain RLS.
+
+    ``slip_correction`` (the RLS methods): take the driven wheels' slip, modelled from the vehicle file's tyres,
+    off the speed before it is differentiated (:attr:`~hdvmass.sensor.config.RlsSensorConfig.slip_correction`).
 
     ``average_s`` (supervised RLS only): seconds of reliable time the estimate averages the RLS over;
     None: the value the supervisor checkpoint carries (the stage's ``supervisor.average_reliable_s``).
@@ -181,6 +184,11 @@ def estimate_file(log_path: str | os.PathLike[str], vehicle: str, method: str, m
         raise ConfigError(f"--offset {offset!r}: expected 'none' or 'pooled'")
     if offset is not None and method == "lstm":
         raise ConfigError(f"--offset {offset} with --method lstm: only the RLS methods correct eq. 4.1's offset")
+    if not isinstance(slip_correction, bool):
+        raise ConfigError(f"slip_correction = {slip_correction!r}: expected true or false")
+    if slip_correction and method == "lstm":
+        raise ConfigError("--slip-correction with --method lstm: only the RLS methods differentiate the speed; "
+                          "the networks learnt the wheel-speed signal as it is")
     if offset is None:
         # Vahidi's variant fits its own intercept, so it has nothing to correct
         offset = "pooled" if method == "supervised-rls" and rls_variant != "vahidi" else "none"
@@ -194,10 +202,11 @@ def estimate_file(log_path: str | os.PathLike[str], vehicle: str, method: str, m
     if method == "supervised-rls" or update == "pooled":
         from dataclasses import replace
 
-        config = replace(batch.THESIS_RLS, variant=rls_variant, update=update, offset=offset)
+        config = replace(batch.THESIS_RLS, variant=rls_variant, update=update, offset=offset,
+                         slip_correction=slip_correction)
     else:
         # the sensor default: the drive-force selection for the one-parameter variants, none for Vahidi
-        config = RlsSensorConfig(variant=rls_variant, offset=offset)
+        config = RlsSensorConfig(variant=rls_variant, offset=offset, slip_correction=slip_correction)
     ckpt = None
     if method == "rls" and model is not None:
         # the plain RLS has no learned part: a checkpoint given here was meant for another method
@@ -249,6 +258,8 @@ def format_summary(summary: dict[str, Any]) -> str:
            f"of {summary['standstill_s']:g} s"] if summary.get("update") == "pooled" else []),
         *([f"offset          {summary['final_offset_mps2']:+.4f} m/s^2 taken off eq. 4.1's y (the pooled fit's "
            "constant term)"] if "final_offset_mps2" in summary else []),
+        *(["slip            the driven wheels' modelled slip taken off the speed"]
+          if summary.get("slip_correction") else []),
         f"reliable        {100 * summary['reliable_share']:.1f} % of the {summary['duration_s']:.0f} s log",
         f"samples         {summary['n_samples']} at {summary.get('rate_hz', float('nan')):g} Hz"
         f", {summary.get('masked_samples', 0)} masked (filled gaps)",
@@ -304,6 +315,11 @@ def add_sensor_commands(sub: argparse._SubParsersAction) -> None:
                     help="rls, supervised-rls: 'pooled' takes the constant force error (the ECU torque's offset) "
                          "off eq. 4.1 with the pooled fit's constant term before the RLS; 'none': eq. 4.1 as the "
                          "thesis writes it (default: pooled for supervised-rls, none for rls and for the vahidi variant)")
+    es.add_argument("--slip-correction", action="store_true",
+                    help="rls, supervised-rls: take the driven wheels' slip, modelled from the vehicle file's slip "
+                         "stiffness and driven-axle share, off the speed before it is differentiated (the mass "
+                         "otherwise reads 0.5-2 %% low; wrong by as much the other way if the tyres slip much "
+                         "less than the file says)")
     es.add_argument("--json", action="store_true", help="print the summary as JSON")
     ox = sub.add_parser("export-onnx", help="export a checkpoint's one-step function as ONNX")
     ox.add_argument("model", type=Path)
@@ -315,7 +331,7 @@ def run_sensor_command(args: argparse.Namespace) -> int:
     try:
         if args.command == "estimate":
             trace = estimate_file(args.log, args.vehicle, args.method, args.model, args.out, args.rls_variant,
-                                  args.max_gap_s, args.average_s, args.update, args.offset)
+                                  args.max_gap_s, args.average_s, args.update, args.offset, args.slip_correction)
             summary = trace.summary()
             print(json.dumps(summary, indent=1) if args.json else format_summary(summary))
             if args.out is not None:

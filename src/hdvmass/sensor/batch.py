@@ -47,11 +47,13 @@ from hdvmass.sensor.log_check import CheckedLog
 from hdvmass.sensor.plausibility import (SUPERVISED_MAX_REL_STD, implausible_mass_note, inside_network_range,
                                          vehicle_mass_plausible)
 from hdvmass.sensor.pooled import offset_from_sums, pooled_fit, pooled_sums
+from hdvmass.sensor.slip import slip_acceleration_mps2
 
 __all__ = ["THESIS_RLS", "SUPERVISED_RLS", "EstimateTrace", "LearnedSettings", "RlsCore", "SupervisorSettings",
            "LearnedWindows",
            "learned_prior_std_kg", "learned_range_kg", "learned_trace", "learned_windows",
-           "RlsSelection", "rls_core", "rls_required", "rls_selection", "rls_trace", "supervised_trace"]
+           "RlsSelection", "rls_core", "rls_required", "rls_selection", "rls_trace", "slip_corrected",
+           "supervised_trace"]
 
 
 @dataclass(frozen=True)
@@ -153,12 +155,33 @@ def rls_selection(log: CheckedLog, vehicle: VehicleParams, config: RlsSensorConf
     return RlsSelection(reg, use, h)
 
 
+def slip_corrected(log: CheckedLog, vehicle: VehicleParams, config: RlsSensorConfig, selection: RlsSelection,
+                   mass_kg: np.ndarray) -> Regressors:
+    """``selection``'s regressors with the driven wheels' slip, modelled at ``mass_kg`` (T,), taken out of the
+    speed-derived acceleration in y (:mod:`hdvmass.sensor.slip`; ``RlsSensorConfig.slip_correction``)."""
+    reg = selection.reg
+    grade = log.signals["grade_rad"] if "grade_rad" in log.signals else 0.0
+    extra = slip_acceleration_mps2(log.signals["speed_mps"], reg.f_traction_n[0], mass_kg, grade, vehicle.tyres,
+                                   log.rate_hz, config.regressors)
+    ok = reg.valid & np.isfinite(extra)[None]
+    return replace(reg, y_mps2=np.where(ok, reg.y_mps2 - extra[None], 0.0),
+                   accel_mps2=np.where(ok, reg.accel_mps2 - extra[None], reg.accel_mps2), valid=ok)
+
+
 def rls_core(log: CheckedLog, vehicle: VehicleParams, config: RlsSensorConfig = RlsSensorConfig(),
-             selection: RlsSelection | None = None) -> RlsCore:
-    """The RLS over ``log``; ``selection``: :func:`rls_selection` of ``log`` for ``config`` (computed if None)."""
+             selection: RlsSelection | None = None, slip_mass_kg: np.ndarray | None = None) -> RlsCore:
+    """The RLS over ``log``; ``selection``: :func:`rls_selection` of ``log`` for ``config`` (computed if None).
+
+    With ``config.slip_correction`` the slip is modelled at ``slip_mass_kg`` (T,), by default the running
+    mass of the same RLS without the correction."""
     rate = log.rate_hz
     n = log.n_samples
     sel = rls_selection(log, vehicle, config) if selection is None else selection
+    if config.slip_correction:
+        if slip_mass_kg is None:
+            slip_mass_kg = rls_core(log, vehicle, replace(config, slip_correction=False), sel).mass_kg
+        reg = slip_corrected(log, vehicle, config, sel, slip_mass_kg)
+        sel = replace(sel, reg=reg, use=sel.use & reg.valid[0])
     reg, use, h = sel.reg, sel.use, sel.half_window
     r_cfg = config.rls(rate)
     offset = None
@@ -227,6 +250,7 @@ def rls_trace(log: CheckedLog, vehicle: VehicleParams, config: RlsSensorConfig =
     c = rls_core(log, vehicle, config)
     h = c.half_window
     info = {"variant": config.variant, "update": config.update, "offset": config.offset,
+            "slip_correction": config.slip_correction,
             "used_share": float(c.used.mean()), "masked_samples": int(log.masked.sum()), "rate_hz": log.rate_hz,
             "delay_s": h / log.rate_hz}
     if c.offset_mps2 is not None:
@@ -365,8 +389,8 @@ def supervised_trace(log: CheckedLog, vehicle: VehicleParams, supervisor: Checkp
     # the supervisor reads the mass of the RLS it was trained on: with the offset correction on, the
     # uncorrected one (the same selection and window, so the same excitation to judge); the estimate is the
     # corrected RLS's
-    seen_by_supervisor = (core if config.offset == "none" else
-                          rls_core(log, vehicle, replace(config, offset="none"), selection))
+    seen_by_supervisor = (core if config.offset == "none" and not config.slip_correction else
+                          rls_core(log, vehicle, replace(config, offset="none", slip_correction=False), selection))
     x = supervisor_inputs(log, seen_by_supervisor, supervisor.feature_names, config.window_s)
     xr = resample_continuous(x.T, log.rate_hz, settings.rate_hz).T.astype(np.float32)
     # the network runs on sequences of the length it was trained on, one after the other from a zero state
@@ -391,7 +415,7 @@ def supervised_trace(log: CheckedLog, vehicle: VehicleParams, supervisor: Checkp
     # the supervisor judges the excitation, not the RLS's own spread nor whether the mass can be right
     tight = s <= SUPERVISED_MAX_REL_STD * m
     plausible = vehicle_mass_plausible(m, vehicle)
-    info = {"variant": config.variant, "offset": config.offset,
+    info = {"variant": config.variant, "offset": config.offset, "slip_correction": config.slip_correction,
             "updating_share": float(_delay(reliable, h, False).mean()),
             "flag_share": float(flag.mean()), "used_share": float(core.used.mean()),
             "masked_samples": int(log.masked.sum()), "rate_hz": log.rate_hz,

@@ -120,6 +120,17 @@ class RlsSensorConfig:
         None: :meth:`offset_prior`, from the vehicle file).
         The window then tracks the mass without the ECU torque's offset in it.
         One-parameter variants with ``update="window"`` only.
+    slip_correction: take the driven wheels' slip off the speed before it is
+        differentiated (:mod:`hdvmass.sensor.slip`): the speed signal reads the
+        driven wheels, v_w = v (1 + s), so the acceleration in eq. 4.1's y holds
+        d(v s)/dt too, and the mass reads low (-0.5 to -0.8 % on
+        press-and-release driving, -1.9 to -2.2 % on the WLTC in
+        benchmarks/slip_correction.py). s is modelled from the traction force,
+        the vehicle file's slip stiffness and driven-axle share, and the mass of
+        the uncorrected RLS run beside it. Where the tyres slip less than the
+        file says, the correction errs the other way (it moved the estimate by
+        +0.7 % and +2.3 % on logs without slip), so it is off by default. Speed-derived
+        acceleration only (an accelerometer reads the body); the batch call only.
     """
 
     variant: str = "sliding_window"
@@ -142,8 +153,15 @@ class RlsSensorConfig:
     model_rel_std: float = 0.015
     offset: str = "none"
     offset_prior_mps2: float | None = None
+    slip_correction: bool = False
 
     def __post_init__(self) -> None:
+        if not isinstance(self.slip_correction, bool):
+            raise ConfigError(f"RlsSensorConfig.slip_correction = {self.slip_correction!r}: expected true or false")
+        if self.slip_correction and self.regressors.accel_source != "speed":
+            raise ConfigError("RlsSensorConfig.slip_correction with accel_source = "
+                              f"{self.regressors.accel_source!r}: an accelerometer reads the body, not the wheels; "
+                              "expected accel_source 'speed' or slip_correction false")
         if self.variant not in VARIANTS:
             raise ConfigError(f"rls variant = {self.variant!r}: expected one of {list(VARIANTS)}")
         if self.update not in UPDATES:

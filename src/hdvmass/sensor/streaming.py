@@ -104,6 +104,11 @@ class RlsStream:
         unknown = [c for c in channels if c not in self._OPTIONAL]
         if unknown:
             raise ConfigError(f"channels {unknown}: expected some of {list(self._OPTIONAL)}")
+        if config.slip_correction:
+            raise ConfigError("RlsSensorConfig.slip_correction = True: the streaming RLS does not model the wheels' "
+                              "slip (it needs the traction force over each derivative window and a second RLS); "
+                              "expected slip_correction=False, or the batch call (hdvmass estimate "
+                              "--slip-correction)")
         self.vehicle, self.rate_hz, self.config = vehicle, float(rate_hz), config
         self.required = rls_required(config)
         self.channels = tuple(c for c in channels if c not in self.required)
