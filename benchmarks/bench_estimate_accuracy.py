@@ -35,7 +35,8 @@ time its checkpoint carries, ``supervised-rls-latest`` with ``--average-s 0``,
 the latest reliable RLS estimate of thesis figure 4.1, both with the CLI's
 default offset correction; ``supervised-rls-thesis`` and
 ``supervised-rls-thesis-latest`` the same with ``--offset none``, eq. 4.1 as
-the thesis fits it), the LSTM on ramps,
+the thesis fits it; ``rls-pooled-slip`` and ``supervised-rls-slip`` with
+``--slip-correction``), the LSTM on ramps,
 random_ramps and wltc.
 
     python benchmarks/bench_estimate_accuracy.py --models models
@@ -69,13 +70,17 @@ from hdvmass.physics.effects import Effects  # noqa: E402
 from hdvmass.physics.vehicle import VehicleParams  # noqa: E402
 from hdvmass.sensor.simlogs import ramp_logs, random_pedal_logs, random_ramp_logs, wltc_logs  # noqa: E402
 
-TARGET_PCT = {"rls": 3.0, "rls-vahidi": 3.0, "rls-pooled": 3.0, "supervised-rls": 3.0, "supervised-rls-latest": 3.0,
-              "supervised-rls-thesis": 3.0, "supervised-rls-thesis-latest": 3.0, "lstm": 5.0}
+TARGET_PCT = {"rls": 3.0, "rls-vahidi": 3.0, "rls-pooled": 3.0, "rls-pooled-slip": 3.0, "supervised-rls": 3.0,
+              "supervised-rls-latest": 3.0, "supervised-rls-thesis": 3.0, "supervised-rls-thesis-latest": 3.0,
+              "supervised-rls-slip": 3.0, "lstm": 5.0}
 # a report key: the CLI's --method, and --rls-variant / --update / --average-s where they are not the default
 # (supervised-rls: the average over reliable time the supervisor checkpoint carries; -latest: figure 4.1's
-# update, the latest reliable RLS estimate; -thesis: eq. 4.1 without the offset correction, as the thesis fits it)
+# update, the latest reliable RLS estimate; -thesis: eq. 4.1 without the offset correction, as the thesis fits it;
+# -slip: with the driven wheels' modelled slip taken off the speed, --slip-correction)
 CLI_METHOD = {"rls-vahidi": ["--method", "rls", "--rls-variant", "vahidi"],
               "rls-pooled": ["--method", "rls", "--update", "pooled"],
+              "rls-pooled-slip": ["--method", "rls", "--update", "pooled", "--slip-correction"],
+              "supervised-rls-slip": ["--method", "supervised-rls", "--slip-correction"],
               "supervised-rls-latest": ["--method", "supervised-rls", "--average-s", "0"],
               "supervised-rls-thesis": ["--method", "supervised-rls", "--offset", "none"],
               "supervised-rls-thesis-latest": ["--method", "supervised-rls", "--offset", "none", "--average-s", "0"]}
@@ -255,17 +260,19 @@ def main(argv: list[str] | None = None) -> int:
                       "wltc": run_method("rls", wltc, tmp_path, None)}
         res["rls-vahidi"] = {"random_pedal": run_method("rls-vahidi", pedal_logs, tmp_path, None),
                              "wltc": run_method("rls-vahidi", wltc, tmp_path, None)}
-        res["rls-pooled"] = {"random_pedal": run_method("rls-pooled", pedal_logs, tmp_path, None),
-                             "random_pedal_exact_torque": run_method("rls-pooled", exact_logs, tmp_path, None,
-                                                                     vehicle=str(exact_vehicle)),
-                             "wltc": run_method("rls-pooled", wltc, tmp_path, None)}
+        for name in ("rls-pooled", "rls-pooled-slip"):
+            res[name] = {"random_pedal": run_method(name, pedal_logs, tmp_path, None),
+                         "random_pedal_exact_torque": run_method(name, exact_logs, tmp_path, None,
+                                                                 vehicle=str(exact_vehicle)),
+                         "wltc": run_method(name, wltc, tmp_path, None)}
         if supervisor is not None:
             res["supervised-rls"] = {
                 "random_pedal": run_method("supervised-rls", pedal_logs, tmp_path, supervisor),
                 "random_pedal_exact_torque": run_method("supervised-rls", exact_logs, tmp_path, supervisor,
                                                         vehicle=str(exact_vehicle)),
                 "wltc": run_method("supervised-rls", wltc, tmp_path, supervisor)}
-            for name in ("supervised-rls-latest", "supervised-rls-thesis", "supervised-rls-thesis-latest"):
+            for name in ("supervised-rls-latest", "supervised-rls-thesis", "supervised-rls-thesis-latest",
+                         "supervised-rls-slip"):
                 res[name] = {
                     "random_pedal": run_method(name, pedal_logs, tmp_path, supervisor),
                     "random_pedal_exact_torque": run_method(name, exact_logs, tmp_path, supervisor,

@@ -15,9 +15,10 @@ torque-implied mass m (1 + g), g the run's torque gain error:
   wheels';
 * ``pooled_speed_corrected``: the same slip taken off the speed before it is
   differentiated instead (y less the slip's share of the acceleration,
-  :func:`hdvmass.sensor.slip.slip_acceleration_mps2`, modelled at the
-  running RLS mass; the sensor's ``--slip-correction``): a correction of y,
-  not of the regressor.
+  :func:`hdvmass.sensor.batch.slip_corrected`, modelled at the running RLS
+  mass; the sensor's ``--slip-correction``, which also drops the samples
+  whose slip window holds a gear change): a correction of y, not of the
+  regressor.
 
 Effect sets: every simulator effect on, and the same with the tyre slip off
 (where the slip term has nothing to correct).
@@ -44,11 +45,10 @@ sys.path.insert(0, str(ROOT / "src"))
 from hdvmass.estimation.regressors import RegressorConfig, compute_regressors, smooth_derivative  # noqa: E402
 from hdvmass.physics.effects import Effects  # noqa: E402
 from hdvmass.physics.vehicle import G_MPS2, VehicleParams  # noqa: E402
-from hdvmass.sensor.batch import rls_core, rls_required  # noqa: E402
+from hdvmass.sensor.batch import rls_core, rls_required, rls_selection, slip_corrected  # noqa: E402
 from hdvmass.sensor.config import RlsSensorConfig  # noqa: E402
 from hdvmass.sensor.log_check import check_log  # noqa: E402
 from hdvmass.sensor.simlogs import random_pedal_logs, wltc_logs  # noqa: E402
-from hdvmass.sensor.slip import slip_acceleration_mps2  # noqa: E402
 
 FITS = ("one_parameter", "pooled", "pooled_slip_corrected", "pooled_speed_corrected")
 POOLED = RlsSensorConfig(update="pooled", regressors=RegressorConfig(exclude_pedal_released=True))
@@ -64,18 +64,20 @@ def _fits(df, vehicle: VehicleParams) -> dict[str, float]:
     vf = np.nan_to_num(log.signals["speed_mps"][None] * reg.f_traction_n)
     psi = smooth_derivative(vf, log.rate_hz, cfg.derivative_window_s, cfg.derivative_polyorder)[0]
     psi = psi / (ty.slip_stiffness * ty.driven_axle_load_share * G_MPS2)
-    grade = log.signals["grade_rad"] if "grade_rad" in log.signals else 0.0
-    slip_acc = slip_acceleration_mps2(log.signals["speed_mps"], reg.f_traction_n[0], core.mass_kg, grade, ty,
-                                      log.rate_hz, cfg)
-    use = core.used & np.isfinite(psi) & np.isfinite(slip_acc)
+    use = core.used & np.isfinite(psi)
     phi, y = core.phi_n[use], core.y_mps2[use]
+    # the sensor's --slip-correction, modelled at the running RLS mass; it also drops the samples whose
+    # slip window holds a gear change
+    corr = slip_corrected(log, vehicle, POOLED, rls_selection(log, vehicle, POOLED), core.mass_kg)
+    use_c = core.used & corr.use
 
     def two(p: np.ndarray, y: np.ndarray = y) -> float:
         th, *_ = np.linalg.lstsq(np.c_[p, np.ones_like(p)], y, rcond=None)
         return 1.0 / th[0]
 
     return {"one_parameter": float((phi @ phi) / (phi @ y)), "pooled": two(phi),
-            "pooled_slip_corrected": two(phi + psi[use]), "pooled_speed_corrected": two(phi, y - slip_acc[use]),
+            "pooled_slip_corrected": two(phi + psi[use]),
+            "pooled_speed_corrected": two(core.phi_n[use_c], corr.reg.y_mps2[0][use_c]),
             "used_share": float(use.mean())}
 
 

@@ -1,6 +1,7 @@
 """The driven wheels' slip in the speed signal (hdvmass.sensor.slip, RlsSensorConfig.slip_correction)."""
 
 from dataclasses import replace
+from unittest import mock
 
 import numpy as np
 import pytest
@@ -9,6 +10,7 @@ from hdvmass.errors import ConfigError, DataError
 from hdvmass.estimation.regressors import RegressorConfig
 from hdvmass.io.estimate import estimate_file, load_vehicle
 from hdvmass.physics.effects import Effects
+from hdvmass.sensor import batch
 from hdvmass.sensor.batch import SUPERVISED_RLS, rls_core, rls_required, rls_trace
 from hdvmass.sensor.config import RlsSensorConfig
 from hdvmass.sensor.log_check import check_log
@@ -81,17 +83,62 @@ def test_slip_correction_recovers_the_mass_the_slip_hides():
 
 
 def test_the_supervisor_still_reads_the_uncorrected_rls():
+    import torch
+
+    from hdvmass.learning.checkpoint import Checkpoint
+    from hdvmass.learning.models import NetConfig, SupervisorNet
+    from hdvmass.learning.normalise import MinMaxNormaliser
+    from hdvmass.sensor.batch import SupervisorSettings, supervised_trace
+
     df = _log(Effects(), duration_s=300.0)
+    torch.manual_seed(1)
+    feats = ("speed_mps", "engine_speed_rpm", "engine_torque_nm", "accel_mps2", "mass_hat_kg")
+    net = SupervisorNet(NetConfig(cell="lstm", hidden_units=4, n_layers=1, dropout=0.0, n_inputs=5)).eval()
+    # the mass input weighs heavily: a supervisor fed another RLS's mass flags otherwise
+    with torch.no_grad():
+        net.body.layer1.weight_ih_l0[:, 4] *= 20.0
+    norm = MinMaxNormaliser(np.array([15, 600, -200, -1, 9000.0]), np.array([27, 2000, 1000, 1, 12000.0]), feats)
+    sup = Checkpoint(net, "supervisor", "truck", feats, norm, None, {"rate_hz": 10.0, "threshold": 0.5})
     config = replace(SUPERVISED_RLS, slip_correction=True)
     log = check_log(df.drop(columns=[c for c in df.columns if c.startswith("true_")]), VEHICLE,
-                    rls_required(config))
-    seen = rls_core(log, VEHICLE, replace(config, offset="none", slip_correction=False))
-    plain = rls_core(log, VEHICLE, replace(SUPERVISED_RLS, offset="none"))
-    np.testing.assert_array_equal(seen.mass_kg, plain.mass_kg)
-    corrected = rls_core(log, VEHICLE, config)
-    assert not np.array_equal(corrected.mass_kg, rls_core(log, VEHICLE, SUPERVISED_RLS).mass_kg)
-    # the same samples enter both (the slip term leaves the selection alone away from the log's ends)
-    assert corrected.used.sum() == pytest.approx(plain.used.sum(), rel=0.01)
+                    rls_required(config) + ["accel_mps2"])
+    settings = SupervisorSettings(10.0, 0.5, average_s=5.0)
+    seen = []
+    real_inputs = batch.supervisor_inputs
+
+    def recording(log_, core, *args):
+        seen.append(core.mass_kg.copy())
+        return real_inputs(log_, core, *args)
+
+    with mock.patch.object(batch, "supervisor_inputs", recording):
+        corrected = supervised_trace(log, VEHICLE, sup, settings, config)
+        plain = supervised_trace(log, VEHICLE, sup, settings, SUPERVISED_RLS)
+    uncorrected = rls_core(log, VEHICLE, replace(SUPERVISED_RLS, offset="none")).mass_kg
+    # both times the supervisor read the RLS it was trained on, to the last bit
+    np.testing.assert_array_equal(seen[0], uncorrected)
+    np.testing.assert_array_equal(seen[1], uncorrected)
+    assert corrected.info["flag_share"] == plain.info["flag_share"] > 0.5
+    # under the same flags, another RLS gives the estimate
+    assert np.abs(corrected.mass_kg - plain.mass_kg).max() > 10.0
+
+
+def test_the_corrected_estimate_uses_no_later_samples():
+    df = _log(Effects(), duration_s=300.0)
+    log_df = df.drop(columns=[c for c in df.columns if c.startswith("true_")])
+    config = RlsSensorConfig(slip_correction=True)
+    t0 = 200.0
+    later = log_df.copy()
+    later.loc[later["t_s"] > t0, "engine_speed_rpm"] *= 1.1
+    later.loc[later["t_s"] > t0, "engine_torque_nm"] *= 0.9
+    a = rls_trace(check_log(log_df, VEHICLE, rls_required(config)), VEHICLE, config)
+    b = rls_trace(check_log(later, VEHICLE, rls_required(config)), VEHICLE, config)
+    upto = a.t_s <= t0
+    np.testing.assert_array_equal(a.mass_kg[upto], b.mass_kg[upto])
+    np.testing.assert_array_equal(a.mass_std_kg[upto], b.mass_std_kg[upto])
+    assert np.abs(a.mass_kg[~upto] - b.mass_kg[~upto]).max() > 1.0
+    # it reports twice the derivative window's half later than the uncorrected RLS
+    assert a.info["delay_s"] == pytest.approx(2 * rls_trace(check_log(log_df, VEHICLE, rls_required(config)),
+                                                            VEHICLE, RlsSensorConfig()).info["delay_s"])
 
 
 def test_bad_slip_settings_are_refused():
@@ -101,8 +148,10 @@ def test_bad_slip_settings_are_refused():
         RlsSensorConfig(slip_correction=True, regressors=RegressorConfig(accel_source="accelerometer"))
     with pytest.raises(ConfigError, match=r"streaming RLS does not model the wheels' slip"):
         RlsStream(VEHICLE, 100.0, RlsSensorConfig(slip_correction=True))
-    with pytest.raises(DataError, match=r"mass must be finite and > 0"):
+    with pytest.raises(DataError, match=r"mass 0.0 kg at sample 1: expected a finite mass > 0"):
         modelled_slip(np.ones(3), np.array([9000.0, 0.0, 9000.0]), 0.0, VEHICLE.tyres)
+    with pytest.raises(DataError, match=r"mass of shape \(2,\), expected one per force sample, \(3,\)"):
+        modelled_slip(np.ones(3), np.array([9000.0, 9000.0]), 0.0, VEHICLE.tyres)
 
 
 def test_cli_refuses_the_slip_correction_for_the_networks(tmp_path):

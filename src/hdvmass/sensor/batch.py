@@ -156,16 +156,35 @@ def rls_selection(log: CheckedLog, vehicle: VehicleParams, config: RlsSensorConf
 
 
 def slip_corrected(log: CheckedLog, vehicle: VehicleParams, config: RlsSensorConfig, selection: RlsSelection,
-                   mass_kg: np.ndarray) -> Regressors:
-    """``selection``'s regressors with the driven wheels' slip, modelled at ``mass_kg`` (T,), taken out of the
-    speed-derived acceleration in y (:mod:`hdvmass.sensor.slip`; ``RlsSensorConfig.slip_correction``)."""
-    reg = selection.reg
+                   mass_kg: np.ndarray) -> RlsSelection:
+    """``selection`` with the driven wheels' slip, modelled at ``mass_kg`` (T,), taken out of the speed-derived
+    acceleration in y (:mod:`hdvmass.sensor.slip`; ``RlsSensorConfig.slip_correction``).
+
+    The corrected y of sample j differentiates the slip over j +- h, and the slip of each of those samples
+    uses the traction force and the RLS mass, which need the data up to h samples after it: y_j needs the
+    log up to j + 2h. The selection therefore takes 2h as its half window (the traces report each value 2h
+    samples late, and a filled sample spoils 2h either side), and drops samples whose slip window holds a
+    sample without a gear engaged, where the modelled force, and with it the slip, jumps."""
+    reg, h = selection.reg, selection.half_window
     grade = log.signals["grade_rad"] if "grade_rad" in log.signals else 0.0
-    extra = slip_acceleration_mps2(log.signals["speed_mps"], reg.f_traction_n[0], mass_kg, grade, vehicle.tyres,
-                                   log.rate_hz, config.regressors)
-    ok = reg.valid & np.isfinite(extra)[None]
-    return replace(reg, y_mps2=np.where(ok, reg.y_mps2 - extra[None], 0.0),
-                   accel_mps2=np.where(ok, reg.accel_mps2 - extra[None], reg.accel_mps2), valid=ok)
+    force = reg.f_traction_n[0]
+    extra = slip_acceleration_mps2(log.signals["speed_mps"], force, mass_kg, grade, vehicle.tyres, log.rate_hz,
+                                   config.regressors)
+    gear = np.asarray(log.signals["gear"])
+    engaged = (gear >= 1) & (gear <= vehicle.driveline.n_gears)
+    if "clutch_engaged" in log.signals:
+        engaged &= np.asarray(log.signals["clutch_engaged"], dtype=bool)
+    broken = np.convolve((~engaged | ~np.isfinite(force)).astype(float), np.ones(2 * h + 1), mode="same") > 0
+    h2 = 2 * h
+    n = log.n_samples
+    interior = np.zeros(n, dtype=bool)
+    interior[h2: n - h2] = True
+    poisoned = np.convolve(log.masked.astype(float), np.ones(2 * h2 + 1), mode="same") > 0
+    ok = reg.valid[0] & np.isfinite(extra) & ~broken
+    y = np.where(ok[None], reg.y_mps2 - extra[None], 0.0)
+    accel = np.where(ok[None], reg.accel_mps2 - extra[None], reg.accel_mps2)
+    new_reg = replace(reg, y_mps2=y, accel_mps2=accel, valid=ok[None])
+    return RlsSelection(new_reg, selection.use & ok & interior & ~poisoned, h2)
 
 
 def rls_core(log: CheckedLog, vehicle: VehicleParams, config: RlsSensorConfig = RlsSensorConfig(),
@@ -180,8 +199,7 @@ def rls_core(log: CheckedLog, vehicle: VehicleParams, config: RlsSensorConfig = 
     if config.slip_correction:
         if slip_mass_kg is None:
             slip_mass_kg = rls_core(log, vehicle, replace(config, slip_correction=False), sel).mass_kg
-        reg = slip_corrected(log, vehicle, config, sel, slip_mass_kg)
-        sel = replace(sel, reg=reg, use=sel.use & reg.valid[0])
+        sel = slip_corrected(log, vehicle, config, sel, slip_mass_kg)
     reg, use, h = sel.reg, sel.use, sel.half_window
     r_cfg = config.rls(rate)
     offset = None

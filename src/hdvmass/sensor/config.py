@@ -129,7 +129,9 @@ class RlsSensorConfig:
         the vehicle file's slip stiffness and driven-axle share, and the mass of
         the uncorrected RLS run beside it. Where the tyres slip less than the
         file says, the correction errs the other way (it moved the estimate by
-        +0.7 % and +2.3 % on logs without slip), so it is off by default. Speed-derived
+        +0.7 % and +1.1 % on logs without slip), so it is off by default. The
+        estimate then needs the log up to twice the derivative window's half
+        after each sample, and is reported that much later. Speed-derived
         acceleration only (an accelerometer reads the body); the batch call only.
     """
 
