@@ -27,7 +27,7 @@ with the run's gain removed.
 
     python benchmarks/slip_correction.py [--json benchmarks/results/slip_correction.json]
 
-About 6 minutes on one core. The supervisor is ``models/``'s, so run it
+About 5 minutes on one core. The supervisor is ``models/``'s, so run it
 after ``dvc repro``.
 """
 
