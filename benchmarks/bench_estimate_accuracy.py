@@ -215,7 +215,10 @@ def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(1)
     t0 = time.perf_counter()
     veh = VehicleParams.from_dict(yaml.safe_load((ROOT / "conf" / "vehicle" / "truck.yaml").read_text()))
-    supervisor = _find(args.models, args.supervisor, "supervisor*.pt")
+    # the multi_mass variant first: the thesis's supervisor (supervisor.pt, 12 t only) never flags most
+    # of the unseen masses, and its name sorts first
+    supervisor = (_find(args.models, args.supervisor, "supervisor_multi_mass.pt")
+                  or _find(args.models, None, "supervisor*.pt"))
     estimator = _find(args.models, args.estimator, "estimator_N4.pt")
     rng = np.random.default_rng(args.seed)
     # masses off every training grid (supervisor 12 t or 7-13 t in 500 kg steps, estimator 6.8 + k 0.5 t)
