@@ -33,6 +33,7 @@ import platform
 import sys
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -232,6 +233,14 @@ def main(argv: list[str] | None = None) -> int:
     res["batch_s"]["supervised_rls_offset"] = timed(lambda: supervised_trace(
         check_log(df, veh, rls_required(SUPERVISED_RLS) + ["accel_mps2"]), veh, sup_ck,
         SupervisorSettings(10.0, 0.5), SUPERVISED_RLS))
+    # --slip-correction (batch only): the slip model needs the uncorrected RLS's mass, a second RLS pass
+    slip_cfg = RlsSensorConfig(slip_correction=True)
+    res["batch_s"]["rls_slip_correction"] = timed(
+        lambda: rls_trace(check_log(df, veh, rls_required(slip_cfg)), veh, slip_cfg))
+    slip_sup = replace(SUPERVISED_RLS, slip_correction=True)
+    res["batch_s"]["supervised_rls_offset_slip_correction"] = timed(lambda: supervised_trace(
+        check_log(df, veh, rls_required(slip_sup) + ["accel_mps2"]), veh, sup_ck,
+        SupervisorSettings(10.0, 0.5), slip_sup))
     res["batch_s"]["supervised_rls_all_reliable_average_60s"] = timed(lambda: supervised_trace(
         check_log(df, veh, rls_required(cfg0) + ["accel_mps2"]), veh, sup_ck,
         SupervisorSettings(10.0, 0.0, average_s=60.0), cfg0))
