@@ -64,17 +64,39 @@ def exact_torque_vehicle() -> VehicleParams:
     return VehicleParams.from_dict(raw)
 
 
-def log_sets(veh: VehicleParams, seed: int) -> dict[str, list]:
+def log_sets(veh: VehicleParams, seed: int, effects_update: dict | None = None) -> dict[str, list]:
+    """The three log sets, simulated for ``veh``; ``effects_update``: simulator effects changed in every run
+    (e.g. ``{"tyre_slip": False}``)."""
+    update = effects_update or {}
+    effects, exact_effects = Effects(**update), Effects(**{**update, "ecu_torque_error": False})
     rng = np.random.default_rng(seed)
     pedal, exact = [], []
     for i, m in enumerate(np.round(rng.uniform(7050.0, 12450.0, 40), 0)):
         pedal += random_pedal_logs(veh, [float(m)], 900.0, seed=seed + 10 * i, speed_band_kph=(62.0, 92.0),
-                                   hold_s=(1.5, 11.0))
+                                   hold_s=(1.5, 11.0), effects=effects)
     for i, m in enumerate(np.round(rng.uniform(7050.0, 12450.0, 10), 0)):
         exact += random_pedal_logs(veh, [float(m)], 900.0, seed=seed + 10 * i + 5, speed_band_kph=(62.0, 92.0),
-                                   hold_s=(1.5, 11.0), effects=Effects(ecu_torque_error=False))
+                                   hold_s=(1.5, 11.0), effects=exact_effects)
     return {"random_pedal": pedal, "random_pedal_exact_torque": exact,
-            "wltc": wltc_logs(veh, 7400.0, 500.0, 10, seed=seed + 7, cycle_start_s=0.0)}
+            "wltc": wltc_logs(veh, 7400.0, 500.0, 10, seed=seed + 7, cycle_start_s=0.0, effects=effects)}
+
+
+def set_cells(sets: dict[str, list], veh: VehicleParams, exact_veh: VehicleParams, sup, settings,
+              config: RlsSensorConfig) -> dict[str, dict]:
+    """:func:`cell` of each log set, the supervised RLS run with ``config`` (the exact-torque set with
+    ``exact_veh``, whose file says so)."""
+    needed = list(dict.fromkeys(rls_required(THESIS_RLS) + [f for f in sup.feature_names if f != "mass_hat_kg"]))
+    cells = {}
+    for name, logs in sets.items():
+        v = exact_veh if name == "random_pedal_exact_torque" else veh
+        rows = []
+        for df, sc in logs:
+            log = check_log(df.drop(columns=[c for c in df.columns if c.startswith("true_")]), v, needed)
+            tr = supervised_trace(log, v, sup, settings, config)
+            rows.append((float(sc["mass_kg"]), float(sc["torque_gain_error"]), float(tr.mass_kg[-1]),
+                         float(tr.mass_std_kg[-1]), bool(tr.reliable[-1])))
+        cells[name] = cell(rows)
+    return cells
 
 
 def cell(rows: list[tuple[float, float, float, float, bool]]) -> dict:
@@ -105,23 +127,14 @@ def main(argv: list[str] | None = None) -> int:
     sup = load_checkpoint(args.supervisor, expected_kind="supervisor", expected_vehicle=veh.name)
     settings = SupervisorSettings.from_checkpoint(sup)
     sets = log_sets(veh, args.seed)
-    needed = list(dict.fromkeys(rls_required(THESIS_RLS) + [f for f in sup.feature_names if f != "mass_hat_kg"]))
     result: dict = {"seed": args.seed, "supervisor": str(args.supervisor.relative_to(ROOT))
                     if args.supervisor.is_relative_to(ROOT) else str(args.supervisor),
                     "default_prior_mps2": default_prior, "average_s": settings.average_s, "rows": {}}
     for label, factor in tqdm(ROWS.items(), desc="prior"):
         prior = None if factor is None else factor * default_prior
         cfg = THESIS_RLS if prior is None else replace(THESIS_RLS, offset="pooled", offset_prior_mps2=prior)
-        result["rows"][label] = {"offset_prior_mps2": prior, "sets": {}}
-        for name, logs in sets.items():
-            v = exact_veh if name == "random_pedal_exact_torque" else veh
-            rows = []
-            for df, sc in logs:
-                log = check_log(df.drop(columns=[c for c in df.columns if c.startswith("true_")]), v, needed)
-                tr = supervised_trace(log, v, sup, settings, cfg)
-                rows.append((float(sc["mass_kg"]), float(sc["torque_gain_error"]), float(tr.mass_kg[-1]),
-                             float(tr.mass_std_kg[-1]), bool(tr.reliable[-1])))
-            result["rows"][label]["sets"][name] = cell(rows)
+        result["rows"][label] = {"offset_prior_mps2": prior,
+                                 "sets": set_cells(sets, veh, exact_veh, sup, settings, cfg)}
     result["wall_s"] = round(time.perf_counter() - t0, 1)
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps(result, indent=1) + "\n")

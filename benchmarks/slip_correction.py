@@ -57,11 +57,9 @@ from machine import cpu_model  # noqa: E402
 
 from hdvmass.io.estimate import load_vehicle  # noqa: E402
 from hdvmass.learning.checkpoint import load_checkpoint  # noqa: E402
-from hdvmass.physics.effects import Effects  # noqa: E402
 from hdvmass.physics.vehicle import G_MPS2, VehicleParams  # noqa: E402
 from hdvmass.sensor import batch  # noqa: E402
-from hdvmass.sensor.batch import SUPERVISED_RLS, THESIS_RLS, SupervisorSettings, rls_required  # noqa: E402
-from hdvmass.sensor.log_check import check_log  # noqa: E402
+from hdvmass.sensor.batch import SUPERVISED_RLS, SupervisorSettings  # noqa: E402
 
 SEEDS = (777, 20251215, 11, 12, 13)
 NO_SLIP_SEEDS = (777, 11)
@@ -90,27 +88,6 @@ def with_steady_slip(original):
     return core
 
 
-def simulated_sets(veh: VehicleParams, seed: int, effects_update: dict | None = None) -> dict[str, list]:
-    """offset_prior's log sets, simulated for ``veh`` with ``effects_update`` applied to every run's effects."""
-    if not effects_update:
-        return offset_prior.log_sets(veh, seed)
-
-    def changed(effects: Effects | None) -> Effects:
-        return (effects or Effects()).model_copy(update=effects_update)
-
-    rp, wl = offset_prior.random_pedal_logs, offset_prior.wltc_logs
-
-    def rp_changed(*a, effects=None, **k):
-        return rp(*a, effects=changed(effects), **k)
-
-    def wl_changed(*a, effects=None, **k):
-        return wl(*a, effects=changed(effects), **k)
-
-    with mock.patch.object(offset_prior, "random_pedal_logs", rp_changed), \
-            mock.patch.object(offset_prior, "wltc_logs", wl_changed):
-        return offset_prior.log_sets(veh, seed)
-
-
 def with_stiffness(factor: float) -> VehicleParams:
     """The truck with its tyres' slip stiffness scaled by ``factor`` (the simulated truck, not the sensor's)."""
     raw = yaml.safe_load((ROOT / "conf" / "vehicle" / "truck.yaml").read_text())
@@ -119,24 +96,13 @@ def with_stiffness(factor: float) -> VehicleParams:
 
 
 def run_sets(sets: dict[str, list], veh: VehicleParams, exact_veh: VehicleParams, sup, settings) -> dict:
-    needed = list(dict.fromkeys(rls_required(THESIS_RLS) + [f for f in sup.feature_names if f != "mass_hat_kg"]))
     out: dict = {}
     for fit in FITS:
         steady = fit == "steady_slip_term"
         ctx = mock.patch.object(batch, "rls_core", with_steady_slip(batch.rls_core)) if steady else nullcontext()
-        config = replace(SUPERVISED_RLS, slip_correction=fit == "slip_correction")
-        cells = {}
         with ctx:
-            for name, logs in sets.items():
-                v = exact_veh if name == "random_pedal_exact_torque" else veh
-                rows = []
-                for df, sc in logs:
-                    log = check_log(df.drop(columns=[c for c in df.columns if c.startswith("true_")]), v, needed)
-                    tr = batch.supervised_trace(log, v, sup, settings, config)
-                    rows.append((float(sc["mass_kg"]), float(sc["torque_gain_error"]), float(tr.mass_kg[-1]),
-                                 float(tr.mass_std_kg[-1]), bool(tr.reliable[-1])))
-                cells[name] = offset_prior.cell(rows)
-        out[fit] = cells
+            out[fit] = offset_prior.set_cells(sets, veh, exact_veh, sup, settings,
+                                              replace(SUPERVISED_RLS, slip_correction=fit == "slip_correction"))
     return out
 
 
@@ -160,7 +126,7 @@ def main(argv: list[str] | None = None) -> int:
             + [(f"seed {SEEDS[0]}, slip stiffness x {k:g}", with_stiffness(k), SEEDS[0], None)
                for k in STIFFNESS_FACTORS])
     for label, sim_veh, seed, update in tqdm(jobs, desc="log sets"):
-        sets = simulated_sets(sim_veh, seed, update)
+        sets = offset_prior.log_sets(sim_veh, seed, update)
         result["runs"][label] = run_sets(sets, veh, exact_veh, sup, settings)
     result["wall_s"] = round(time.perf_counter() - t0, 1)
     args.json.parent.mkdir(parents=True, exist_ok=True)

@@ -134,24 +134,13 @@ def test_offset_config_is_checked():
     assert SUPERVISED_RLS.offset == "pooled" and THESIS_RLS.offset == "none"
 
 
-def test_supervised_rls_with_offset_stream_equals_batch_and_its_supervisor_sees_the_thesis_rls(truck):
-    import torch
-
-    from hdvmass.learning.checkpoint import Checkpoint
-    from hdvmass.learning.models import NetConfig, SupervisorNet
-    from hdvmass.learning.normalise import MinMaxNormaliser
+def test_supervised_rls_with_offset_stream_equals_batch_and_its_supervisor_sees_the_thesis_rls(
+        truck, mass_weighted_supervisor):
     from hdvmass.sensor.batch import SupervisorSettings, supervised_trace
     from hdvmass.sensor.streaming import SupervisedRlsStream
 
     df, _ = random_pedal_logs(truck, [10400.0], duration_s=300.0, seed=23)[0]
-    torch.manual_seed(1)
-    feats = ("speed_mps", "engine_speed_rpm", "engine_torque_nm", "accel_mps2", "mass_hat_kg")
-    net = SupervisorNet(NetConfig(cell="lstm", hidden_units=4, n_layers=1, dropout=0.0, n_inputs=5)).eval()
-    # the mass input weighs heavily: a supervisor fed another RLS's mass flags otherwise
-    with torch.no_grad():
-        net.body.layer1.weight_ih_l0[:, 4] *= 20.0
-    norm = MinMaxNormaliser(np.array([15, 600, -200, -1, 9000.0]), np.array([27, 2000, 1000, 1, 12000.0]), feats)
-    sup = Checkpoint(net, "supervisor", "truck", feats, norm, None, {"rate_hz": 10.0, "threshold": 0.5})
+    sup = mass_weighted_supervisor
     log = check_log(df, truck, rls_required(SUPERVISED_RLS) + ["accel_mps2"])
     rows = _rows(log)
     settings = SupervisorSettings(10.0, 0.5, average_s=5.0)

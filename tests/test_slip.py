@@ -82,23 +82,11 @@ def test_slip_correction_recovers_the_mass_the_slip_hides():
     assert 0.5 * (corrected - plain) < shift < 2.0 * (corrected - plain)
 
 
-def test_the_supervisor_still_reads_the_uncorrected_rls():
-    import torch
-
-    from hdvmass.learning.checkpoint import Checkpoint
-    from hdvmass.learning.models import NetConfig, SupervisorNet
-    from hdvmass.learning.normalise import MinMaxNormaliser
+def test_the_supervisor_still_reads_the_uncorrected_rls(mass_weighted_supervisor):
     from hdvmass.sensor.batch import SupervisorSettings, supervised_trace
 
     df = _log(Effects(), duration_s=300.0)
-    torch.manual_seed(1)
-    feats = ("speed_mps", "engine_speed_rpm", "engine_torque_nm", "accel_mps2", "mass_hat_kg")
-    net = SupervisorNet(NetConfig(cell="lstm", hidden_units=4, n_layers=1, dropout=0.0, n_inputs=5)).eval()
-    # the mass input weighs heavily: a supervisor fed another RLS's mass flags otherwise
-    with torch.no_grad():
-        net.body.layer1.weight_ih_l0[:, 4] *= 20.0
-    norm = MinMaxNormaliser(np.array([15, 600, -200, -1, 9000.0]), np.array([27, 2000, 1000, 1, 12000.0]), feats)
-    sup = Checkpoint(net, "supervisor", "truck", feats, norm, None, {"rate_hz": 10.0, "threshold": 0.5})
+    sup = mass_weighted_supervisor
     config = replace(SUPERVISED_RLS, slip_correction=True)
     log = check_log(df.drop(columns=[c for c in df.columns if c.startswith("true_")]), VEHICLE,
                     rls_required(config) + ["accel_mps2"])

@@ -123,6 +123,7 @@ class Regressors:
     valid: np.ndarray          # (n, T) bool: a gear engaged and every input finite
     f_traction_n: np.ndarray   # (n, T), eq. 3.41
     accel_mps2: np.ndarray     # (n, T): the acceleration in y (kinematic, or as the accelerometer reads it)
+    engaged: np.ndarray        # (n, T) bool: a gear in and the clutch closed (where the log says)
 
 
 def derivative_window_samples(config: RegressorConfig, rate_hz: float) -> int:
@@ -225,4 +226,4 @@ def compute_regressors(signals: dict[str, np.ndarray], vehicle: VehicleParams, r
         valid &= np.asarray(signals["pedal_pct"], dtype=float) > 0.0
     phi = np.where(valid, phi, 0.0)
     y = np.where(valid, y, 0.0)
-    return Regressors(phi, y, valid, f_traction, a)
+    return Regressors(phi, y, valid, f_traction, a, engaged)

@@ -138,18 +138,27 @@ class RlsSelection:
     half_window: int
 
 
+def _near(mask: np.ndarray, half: int) -> np.ndarray:
+    """True within ``half`` samples of a True of ``mask`` (T,)."""
+    return np.convolve(mask.astype(float), np.ones(2 * half + 1), mode="same") > 0
+
+
+def _interior_unfilled(log: CheckedLog, half: int) -> np.ndarray:
+    """Samples with ``half`` samples of the log either side, none of them filled (masked): a filled sample
+    spoils every window it lies in."""
+    n = log.n_samples
+    interior = np.zeros(n, dtype=bool)
+    interior[half: n - half] = True
+    return interior & ~_near(log.masked, half)
+
+
 def rls_selection(log: CheckedLog, vehicle: VehicleParams, config: RlsSensorConfig) -> RlsSelection:
     rate = log.rate_hz
     reg = compute_regressors(log.wide(), vehicle, rate, config.regressors)
-    n = log.n_samples
     h = config.half_window(rate)
-    interior = np.zeros(n, dtype=bool)
-    interior[h: n - h] = True
-    # a filled (masked) sample spoils every derivative window it lies in
-    poisoned = np.convolve(log.masked.astype(float), np.ones(2 * h + 1), mode="same") > 0
     crit_cols = {c: log.signals[c] for c in ("speed_mps", "gear", "clutch_engaged", "brake_pct") if c in log.signals}
     crit = config.criteria_for(vehicle).mask(pd.DataFrame(crit_cols))
-    use = crit & reg.valid[0] & interior & ~poisoned
+    use = crit & reg.valid[0] & _interior_unfilled(log, h)
     if config.min_net_force_n is not None:
         use &= reg.phi_n[0] >= config.min_net_force_n
     return RlsSelection(reg, use, h)
@@ -170,21 +179,12 @@ def slip_corrected(log: CheckedLog, vehicle: VehicleParams, config: RlsSensorCon
     force = reg.f_traction_n[0]
     extra = slip_acceleration_mps2(log.signals["speed_mps"], force, mass_kg, grade, vehicle.tyres, log.rate_hz,
                                    config.regressors)
-    gear = np.asarray(log.signals["gear"])
-    engaged = (gear >= 1) & (gear <= vehicle.driveline.n_gears)
-    if "clutch_engaged" in log.signals:
-        engaged &= np.asarray(log.signals["clutch_engaged"], dtype=bool)
-    broken = np.convolve((~engaged | ~np.isfinite(force)).astype(float), np.ones(2 * h + 1), mode="same") > 0
-    h2 = 2 * h
-    n = log.n_samples
-    interior = np.zeros(n, dtype=bool)
-    interior[h2: n - h2] = True
-    poisoned = np.convolve(log.masked.astype(float), np.ones(2 * h2 + 1), mode="same") > 0
+    broken = _near(~reg.engaged[0] | ~np.isfinite(force), h)
     ok = reg.valid[0] & np.isfinite(extra) & ~broken
     y = np.where(ok[None], reg.y_mps2 - extra[None], 0.0)
     accel = np.where(ok[None], reg.accel_mps2 - extra[None], reg.accel_mps2)
     new_reg = replace(reg, y_mps2=y, accel_mps2=accel, valid=ok[None])
-    return RlsSelection(new_reg, selection.use & ok & interior & ~poisoned, h2)
+    return RlsSelection(new_reg, selection.use & ok & _interior_unfilled(log, 2 * h), 2 * h)
 
 
 def rls_core(log: CheckedLog, vehicle: VehicleParams, config: RlsSensorConfig = RlsSensorConfig(),
