@@ -5,7 +5,8 @@ Measures, in microseconds per sample (mean over many calls, after warm-up):
 
 * ``RlsStream.update`` for every RLS variant (regressors, selection, RLS,
   uncertainty: the whole sample), target <= 10 us, and with the pooled fit
-  (``RlsSensorConfig.update = "pooled"``) on top of the sliding window;
+  (``RlsSensorConfig.update = "pooled"``) on top of the sliding window, and
+  with the slip correction (``RlsSensorConfig.slip_correction``);
 * one step of a 2 x 16 LSTM (the thesis estimator) at batch 1: the compiled
   NumPy-weights step, ONNX Runtime on the exported step graph, and
   ``nn.LSTM`` stepped one sample at a time for reference; target <= 30 us;
@@ -151,6 +152,14 @@ def main(argv: list[str] | None = None) -> int:
         s.update(r)
     s.reset()
     res["stream_us_per_sample"]["rls_sliding_window_offset"] = round(_per_call_us(s.update, rows[:50000]), 2)
+    # --slip-correction: an uncorrected RLS beside the reported one models the slip (rls_kernel.slip_step)
+    for key, c in (("rls_sliding_window_slip_correction", RlsSensorConfig(slip_correction=True)),
+                   ("rls_sliding_window_offset_slip_correction", replace(SUPERVISED_RLS, slip_correction=True))):
+        s = RlsStream(veh, 100.0, c, ("clutch_engaged", "brake_pct", "grade_rad", "pedal_pct"))
+        for r in rows[:2000]:
+            s.update(r)
+        s.reset()
+        res["stream_us_per_sample"][key] = round(_per_call_us(s.update, rows[:50000]), 2)
     sup_stream = SupervisedRlsStream(veh, 100.0, sup_ck, SupervisorSettings(10.0, 0.5), cfg0)
     for r in rows[:2000]:
         sup_stream.update(r)
@@ -162,6 +171,13 @@ def main(argv: list[str] | None = None) -> int:
         sup_off.update(r)
     sup_off.reset()
     res["stream_us_per_sample"]["supervised_rls_100hz_offset"] = round(_per_call_us(sup_off.update, rows[:30000], 2), 2)
+    sup_slip = SupervisedRlsStream(veh, 100.0, sup_ck, SupervisorSettings(10.0, 0.5),
+                                   replace(SUPERVISED_RLS, slip_correction=True))
+    for r in rows[:2000]:
+        sup_slip.update(r)
+    sup_slip.reset()
+    res["stream_us_per_sample"]["supervised_rls_100hz_offset_slip_correction"] = round(
+        _per_call_us(sup_slip.update, rows[:30000], 2), 2)
     # every sample flagged (threshold 0), so every used sample updates: the latest estimate against the
     # 60 s mean of reliable time (a running sum over a 6000-sample queue)
     for key, average_s in (("supervised_rls_100hz_all_reliable_latest", 0.0),
@@ -233,7 +249,7 @@ def main(argv: list[str] | None = None) -> int:
     res["batch_s"]["supervised_rls_offset"] = timed(lambda: supervised_trace(
         check_log(df, veh, rls_required(SUPERVISED_RLS) + ["accel_mps2"]), veh, sup_ck,
         SupervisorSettings(10.0, 0.5), SUPERVISED_RLS))
-    # --slip-correction (batch only): the slip model needs the uncorrected RLS's mass, a second RLS pass
+    # --slip-correction: the slip model needs the uncorrected RLS's mass, a second RLS pass
     slip_cfg = RlsSensorConfig(slip_correction=True)
     res["batch_s"]["rls_slip_correction"] = timed(
         lambda: rls_trace(check_log(df, veh, rls_required(slip_cfg)), veh, slip_cfg))

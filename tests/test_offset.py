@@ -241,10 +241,10 @@ def test_stream_equals_batch_with_masked_gaps(truck, offset):
     assert len(raw) == n and any(not np.isfinite(r["speed_mps"]) for r in raw)
     out = run_stream(RlsStream(truck, log.rate_hz, cfg, ("clutch_engaged", "brake_pct", "grade_rad")), raw)
     assert np.isfinite(out).all()
-    # (the sliding window's add/remove arithmetic differs in order between the paths: about 2e-8 here, gap or
-    # no gap; a used filled sample moves the estimate by far more)
-    np.testing.assert_allclose(out[:, 0], batch.mass_kg, rtol=1e-6)
-    np.testing.assert_allclose(out[:, 1], batch.mass_std_kg, rtol=1e-6)
+    # (the rows hold the file's float32 values: the stream keeps the engine speed in rad/s as float64, or the
+    # two would part by about 6e-8; a used filled sample moves the estimate by far more)
+    np.testing.assert_allclose(out[:, 0], batch.mass_kg, rtol=1e-9)
+    np.testing.assert_allclose(out[:, 1], batch.mass_std_kg, rtol=1e-9)
     np.testing.assert_array_equal(out[:, 2].astype(bool), batch.reliable)
     # the masked samples never enter the RLS, and neither do the neighbours whose speed derivative touches a
     # filled speed

@@ -11,12 +11,12 @@ from hdvmass.estimation.regressors import RegressorConfig
 from hdvmass.io.estimate import estimate_file, load_vehicle
 from hdvmass.physics.effects import Effects
 from hdvmass.sensor import batch
-from hdvmass.sensor.batch import SUPERVISED_RLS, rls_core, rls_required, rls_trace
+from hdvmass.sensor.batch import SUPERVISED_RLS, SupervisorSettings, rls_core, rls_required, rls_trace, supervised_trace
 from hdvmass.sensor.config import RlsSensorConfig
 from hdvmass.sensor.log_check import check_log
 from hdvmass.sensor.simlogs import random_pedal_logs
 from hdvmass.sensor.slip import modelled_slip, slip_acceleration_mps2
-from hdvmass.sensor.streaming import RlsStream
+from hdvmass.sensor.streaming import RlsStream, SupervisedRlsStream, run_stream
 
 VEHICLE = load_vehicle("truck")
 MASS_KG = 9000.0
@@ -26,6 +26,13 @@ def _log(effects: Effects, seed: int = 5, duration_s: float = 600.0):
     (df, scenario), = random_pedal_logs(VEHICLE, [MASS_KG], duration_s, seed=seed, speed_band_kph=(62.0, 92.0),
                                         hold_s=(1.5, 11.0), effects=effects)
     return df
+
+
+def _rows(log, columns=None):
+    """The log's samples as dicts; ``columns``: take the values from there (a frame with gaps) instead."""
+    cols = list(log.signals)
+    src = log.signals if columns is None else columns
+    return [dict(zip(cols, vals)) for vals in zip(*[np.asarray(src[c]) for c in cols])]
 
 
 def _estimate_pct(df, config: RlsSensorConfig) -> float:
@@ -134,8 +141,6 @@ def test_bad_slip_settings_are_refused():
         RlsSensorConfig(slip_correction="yes")
     with pytest.raises(ConfigError, match=r"slip_correction with accel_source = 'accelerometer'"):
         RlsSensorConfig(slip_correction=True, regressors=RegressorConfig(accel_source="accelerometer"))
-    with pytest.raises(ConfigError, match=r"streaming RLS does not model the wheels' slip"):
-        RlsStream(VEHICLE, 100.0, RlsSensorConfig(slip_correction=True))
     with pytest.raises(DataError, match=r"mass 0.0 kg at sample 1: expected a finite mass > 0"):
         modelled_slip(np.ones(3), np.array([9000.0, 0.0, 9000.0]), 0.0, VEHICLE.tyres)
     with pytest.raises(DataError, match=r"mass of shape \(2,\), expected one per force sample, \(3,\)"):
@@ -150,3 +155,126 @@ def test_cli_refuses_the_slip_correction_for_the_networks(tmp_path):
         estimate_file(path, "truck", "lstm", "no_model.pt", slip_correction=True)
     trace = estimate_file(path, "truck", "rls", slip_correction=True)
     assert trace.info["slip_correction"] is True
+
+
+@pytest.mark.parametrize("config", [
+    RlsSensorConfig(slip_correction=True),
+    replace(SUPERVISED_RLS, slip_correction=True),
+    RlsSensorConfig(slip_correction=True, variant="vahidi"),
+    RlsSensorConfig(slip_correction=True, variant="constant_forgetting", window_s=30.0),
+    RlsSensorConfig(slip_correction=True, update="pooled", min_net_force_n=None),
+], ids=["sliding_window", "offset_pooled", "vahidi", "constant_forgetting", "update_pooled"])
+def test_slip_corrected_stream_equals_batch(config):
+    df = _log(Effects(), duration_s=240.0)
+    log = check_log(df.drop(columns=[c for c in df.columns if c.startswith("true_")]), VEHICLE,
+                    rls_required(config))
+    want = rls_trace(log, VEHICLE, config)
+    stream = RlsStream(VEHICLE, log.rate_hz, config)
+    assert stream.half_window == 2 * RlsStream(VEHICLE, log.rate_hz, replace(config, slip_correction=False)).half_window
+    out = run_stream(stream, _rows(log))
+    np.testing.assert_allclose(out[:, 0], want.mass_kg, rtol=1e-9)
+    np.testing.assert_allclose(out[:, 1], want.mass_std_kg, rtol=1e-9)
+    np.testing.assert_array_equal(out[:, 2].astype(bool), want.reliable)
+    # the correction is in it: the uncorrected stream reads otherwise
+    plain = run_stream(RlsStream(VEHICLE, log.rate_hz, replace(config, slip_correction=False)), _rows(log))
+    assert np.abs(out[:, 0] - plain[:, 0]).max() > 10.0
+    # reset starts over
+    stream.reset()
+    np.testing.assert_array_equal(run_stream(stream, _rows(log)[:3000]), out[:3000])
+
+
+def test_slip_corrected_stream_equals_batch_across_masked_gaps():
+    # a NaN run keeps every sample whose slip window (2h either side) touches it out, in both paths: the batch
+    # path interpolates the gap, the stream holds the last good value
+    df = _log(Effects(), duration_s=240.0)
+    df = df.drop(columns=[c for c in df.columns if c.startswith("true_")])
+    gappy = df.copy()
+    gaps = {"engine_torque_nm": [(4000, 2)], "speed_mps": [(9000, 1), (16000, 3)], "engine_speed_rpm": [(12000, 3)]}
+    for col, runs in gaps.items():
+        for start, length in runs:
+            gappy.loc[start:start + length - 1, col] = np.nan
+    config = replace(SUPERVISED_RLS, slip_correction=True)
+    log = check_log(gappy, VEHICLE, rls_required(config))
+    assert log.masked.sum() == 9
+    want = rls_trace(log, VEHICLE, config)
+    out = run_stream(RlsStream(VEHICLE, log.rate_hz, config), _rows(log, gappy))
+    assert np.isfinite(out).all()
+    np.testing.assert_allclose(out[:, 0], want.mass_kg, rtol=1e-9)
+    np.testing.assert_allclose(out[:, 1], want.mass_std_kg, rtol=1e-9)
+    np.testing.assert_array_equal(out[:, 2].astype(bool), want.reliable)
+    # and the gaps cost samples: the corrected RLS used fewer than on the clean log
+    clean = rls_core(check_log(df, VEHICLE, rls_required(config)), VEHICLE, config).used
+    used = rls_core(log, VEHICLE, config).used
+    h2 = want.info["delay_s"] * log.rate_hz
+    assert not used[int(9000 - h2): int(9001 + h2)].any() and clean[int(9000 - h2): int(9001 + h2)].any()
+
+
+def _torque_weighted_supervisor():
+    """A small untrained supervisor whose flags follow the engine torque: they rise and fall with the pedal."""
+    import torch
+
+    from hdvmass.learning.checkpoint import Checkpoint
+    from hdvmass.learning.models import NetConfig, SupervisorNet
+    from hdvmass.learning.normalise import MinMaxNormaliser
+
+    torch.manual_seed(1)
+    feats = ("speed_mps", "engine_speed_rpm", "engine_torque_nm", "accel_mps2", "mass_hat_kg")
+    net = SupervisorNet(NetConfig(cell="lstm", hidden_units=4, n_layers=1, dropout=0.0, n_inputs=5)).eval()
+    with torch.no_grad():
+        net.body.layer1.weight_ih_l0[:, 2] *= 20.0
+    norm = MinMaxNormaliser(np.array([15, 600, 0, -1, 9000.0]), np.array([27, 2000, 2000, 1, 12000.0]), feats)
+    return Checkpoint(net, "supervisor", "truck", feats, norm, None, {"rate_hz": 10.0, "threshold": 0.5})
+
+
+def test_slip_corrected_supervised_stream(mass_weighted_supervisor):
+    df = _log(Effects(), duration_s=300.0)
+    config = replace(SUPERVISED_RLS, slip_correction=True)
+    log = check_log(df.drop(columns=[c for c in df.columns if c.startswith("true_")]), VEHICLE,
+                    rls_required(config) + ["accel_mps2"])
+    rows = _rows(log)
+
+    def run(stream):
+        out, flags = [], []
+        for r in rows:
+            out.append(stream.update(r))
+            flags.append(stream._flag)
+        return np.array(out, dtype=float), np.array(flags)
+
+    # the supervisor reads the uncorrected RLS's mass: the same flags as without the correction
+    near_threshold = SupervisorSettings(10.0, 0.8)
+    flags = run(SupervisedRlsStream(VEHICLE, log.rate_hz, mass_weighted_supervisor, near_threshold, config))[1]
+    plain_flags = run(SupervisedRlsStream(VEHICLE, log.rate_hz, mass_weighted_supervisor, near_threshold,
+                                          SUPERVISED_RLS))[1]
+    np.testing.assert_array_equal(flags, plain_flags)
+    assert 0.05 < flags.mean() < 0.95
+    # the estimate follows the corrected RLS where the flag of its own sample (judged h samples earlier,
+    # when that sample was the supervisor's newest) is up and the sample was used, and holds otherwise
+    sup, settings = _torque_weighted_supervisor(), SupervisorSettings(10.0, 0.5)
+    out, flags = run(SupervisedRlsStream(VEHICLE, log.rate_hz, sup, settings, config))
+    assert (np.diff(flags.astype(int)) != 0).sum() > 10
+    corrected = RlsStream(VEHICLE, log.rate_hz, config, ("clutch_engaged", "brake_pct", "grade_rad", "accel_mps2"))
+    detail = [corrected.update_detail(r) for r in rows]
+    est = np.array([d[0].mass_kg for d in detail])
+    used = np.array([d[2] for d in detail])
+    h = corrected.half_window // 2
+
+    def expected(flag_of_sample):
+        m, mass = 0.5 * (VEHICLE.body.mass_unladen_kg + VEHICLE.body.mass_max_kg), []
+        for k in range(len(rows)):
+            if flag_of_sample[k] and used[k]:
+                m = est[k]
+            mass.append(m)
+        return np.array(mass)
+
+    delayed = np.r_[np.zeros(h, dtype=bool), flags[:-h]]
+    np.testing.assert_array_equal(out[:, 0], expected(delayed))
+    assert np.abs(expected(flags) - out[:, 0]).max() > 1.0  # the delay matters
+    plain_out = run(SupervisedRlsStream(VEHICLE, log.rate_hz, sup, settings, SUPERVISED_RLS))[0]
+    assert np.abs(out[:, 0] - plain_out[:, 0]).max() > 10.0
+    # always reliable (threshold 0): the stream equals the batch path
+    always = SupervisorSettings(10.0, 0.0, average_s=5.0)
+    want = supervised_trace(log, VEHICLE, sup, always, config)
+    got = run_stream(SupervisedRlsStream(VEHICLE, log.rate_hz, sup, always, config), rows)
+    np.testing.assert_allclose(got[:, 0], want.mass_kg, rtol=1e-9)
+    np.testing.assert_allclose(got[:, 1], want.mass_std_kg, rtol=1e-9)
+    np.testing.assert_array_equal(got[:, 2].astype(bool), want.reliable)

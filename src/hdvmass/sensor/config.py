@@ -52,6 +52,7 @@ from hdvmass.estimation.supervised import average_samples
 from hdvmass.physics.vehicle import G_MPS2, VehicleParams
 from hdvmass.sensor import rls_kernel as K
 from hdvmass.sensor.pooled import PHI_SCALE_N, STANDSTILL_MPS, standstill_samples
+from hdvmass.sensor.slip import MAX_SLIP
 
 # RlsSensorConfig.min_net_force_n of the one-parameter variants
 DRIVE_FORCE_N = 2000.0
@@ -131,8 +132,9 @@ class RlsSensorConfig:
         file says, the correction errs the other way (it moved the estimate by
         +0.7 % and +1.1 % on logs without slip), so it is off by default. The
         estimate then needs the log up to twice the derivative window's half
-        after each sample, and is reported that much later. Speed-derived
-        acceleration only (an accelerometer reads the body); the batch call only.
+        after each sample, and is reported that much later, by the batch call
+        and the streaming one alike. Speed-derived acceleration only (an
+        accelerometer reads the body).
     """
 
     variant: str = "sliding_window"
@@ -342,6 +344,8 @@ class RlsSensorConfig:
             cfg[K.C_STILL_V] = STANDSTILL_MPS
             cfg[K.C_PHI_SCALE] = PHI_SCALE_N
             cfg[K.C_OFFSET_PRIOR] = self.offset_prior(vehicle)
+        cfg[K.C_SLIP_K] = vehicle.tyres.slip_stiffness * vehicle.tyres.driven_axle_load_share
+        cfg[K.C_SLIP_MAX] = MAX_SLIP
         gears = np.arange(1, n_gears + 1)
         d = vehicle.driveline
         tab = np.stack([vehicle.total_ratio(gears), vehicle.equivalent_inertia_kgm2(gears),

@@ -28,7 +28,9 @@ Layout (all float64, owned by :class:`hdvmass.sensor.streaming.RlsStream`):
 * ``ring`` (N_w, 2): the sliding window's products phi^2, phi y;
 * ``st``   (N_ST,): scalars below (S_*);
 * ``cfg``  (N_CFG,): constants below (C_*); ``tab`` (n_gears, 3): per gear
-  N_g N_fd, J_eq, eta.
+  N_g N_fd, J_eq, eta;
+* with the slip correction, a second ``raw, ring, st`` for the uncorrected
+  RLS and the rings of :func:`slip_step`.
 """
 
 from __future__ import annotations
@@ -46,8 +48,10 @@ N_RAW = 11
 (S_K, S_FED, S_TH, S_P, S_SUM0, S_SUM1, S_CMP0, S_CMP1, S_TH2, S_P2, S_RES, S_NRES,
  S_STD_STAT, S_SEEN, S_LAST_USABLE,
  # the pooled fit (hdvmass.sensor.pooled): its sums, the stopped samples in a row, the held estimate
- S_PS1, S_PSP, S_PSPP, S_PSY, S_PSPY, S_PSYY, S_STOPPED, S_PMASS, S_PSTAT, S_PSEEN, S_PCURRENT) = range(26)
-N_ST = 26
+ S_PS1, S_PSP, S_PSPP, S_PSY, S_PSPY, S_PSYY, S_STOPPED, S_PMASS, S_PSTAT, S_PSEEN, S_PCURRENT,
+ # eq. 3.41's traction force of the last regressor sample (NaN where no gear is engaged or it was not computed)
+ S_FTR) = range(27)
+N_ST = 27
 
 # config slots
 (C_VARIANT, C_H, C_NW, C_R, C_TH0, C_W, C_LAM, C_PMAX, C_RESET, C_LAM2, C_R2, C_TH20, C_PMAX2,
@@ -57,8 +61,10 @@ N_ST = 26
  C_TQ_FRAC,
  # the pooled fit: on (1) or off (0), standstill samples, minimum samples, unmodelled relative std,
  # standstill speed, phi's scale; the offset correction of the one-parameter RLS: on (1) or off (0), its prior std
- C_POOLED, C_NSTILL, C_PMIN, C_MODEL, C_STILL_V, C_PHI_SCALE, C_OFFSET, C_OFFSET_PRIOR) = range(48)
-N_CFG = 48
+ C_POOLED, C_NSTILL, C_PMIN, C_MODEL, C_STILL_V, C_PHI_SCALE, C_OFFSET, C_OFFSET_PRIOR,
+ # the slip correction (hdvmass.sensor.slip): slip stiffness C_x times the driven axle's load share, s's bound
+ C_SLIP_K, C_SLIP_MAX) = range(50)
+N_CFG = 50
 
 SLIDING_WINDOW, CONSTANT_FORGETTING, EXPONENTIAL_RESETTING, VAHIDI = 0, 1, 2, 3
 from hdvmass.physics.vehicle import G_MPS2  # noqa: E402  (the regressors' gravity)
@@ -218,8 +224,12 @@ def _pooled_step(st: np.ndarray, cfg: np.ndarray) -> None:
 
 @njit(cache=True)
 def step(st: np.ndarray, raw: np.ndarray, ring: np.ndarray, cfg: np.ndarray, tab: np.ndarray,
-         coef: np.ndarray, sample: np.ndarray) -> tuple[float, float, float, bool]:
-    """Push one raw sample; returns (mass_kg, mass_std_kg, statistical std_kg, reliable) after it."""
+         coef: np.ndarray, sample: np.ndarray, y_corr: float, corr_ok: bool) -> tuple[float, float, float, bool]:
+    """Push one raw sample; returns (mass_kg, mass_std_kg, statistical std_kg, reliable) after it.
+
+    ``y_corr`` [m/s^2] is taken off the acceleration (and so y) of the regressor sample this step processes,
+    which enters the RLS only if ``corr_ok`` (the slip correction, :func:`slip_step`; 0.0 and True
+    otherwise)."""
     h = int(cfg[C_H])
     n_l = 2 * h + 1
     k = int(st[S_K])
@@ -233,6 +243,7 @@ def step(st: np.ndarray, raw: np.ndarray, ring: np.ndarray, cfg: np.ndarray, tab
         phi = 0.0
         y = 0.0
         vahidi_y = 0.0
+        st[S_FTR] = math.nan
         if k >= 2 * h:
             # the derivative window of sample j = k - h is complete and inside the record
             bad = False
@@ -266,6 +277,8 @@ def step(st: np.ndarray, raw: np.ndarray, ring: np.ndarray, cfg: np.ndarray, tab
                     eta = tab[g_idx, 2]
                     t_net = t_net * (eta if t_net >= 0.0 else 1.0 / eta)
                 f_tr = tab[g_idx, 0] * t_net / cfg[C_R_WHEEL]
+                if engaged:
+                    st[S_FTR] = f_tr
                 v_air = speed + raw[j_slot, R_WIND] if cfg[C_USE_WIND] != 0.0 else speed
                 f_aero = cfg[C_KAERO] * v_air * abs(v_air)  # eq. 3.35
                 grade = raw[j_slot, R_GRADE]
@@ -277,8 +290,12 @@ def step(st: np.ndarray, raw: np.ndarray, ring: np.ndarray, cfg: np.ndarray, tab
                 else:
                     a = d_speed
                     yy = a + mu_g * math.cos(grade) + G_MPS2 * math.sin(grade)
+                    if y_corr != 0.0:
+                        # the same order of operations as hdvmass.sensor.batch.slip_corrected
+                        yy = yy - y_corr
+                        a = a - y_corr
                 ph = f_tr - f_aero
-                valid = engaged and math.isfinite(ph) and math.isfinite(yy)
+                valid = engaged and corr_ok and math.isfinite(ph) and math.isfinite(yy)
                 if cfg[C_EXCL_PEDAL] != 0.0:
                     # RegressorConfig.exclude_pedal_released: an auxiliary brake may act unseen
                     valid = valid and raw[j_slot, R_PEDAL] > 0.0
@@ -330,6 +347,12 @@ def step(st: np.ndarray, raw: np.ndarray, ring: np.ndarray, cfg: np.ndarray, tab
         st[S_LAST_USABLE] = 1.0 if usable else 0.0
         if cfg[C_POOLED] != 0.0:
             _pooled_step(st, cfg)
+    return output(st, cfg)
+
+
+@njit(cache=True)
+def output(st: np.ndarray, cfg: np.ndarray) -> tuple[float, float, float, bool]:
+    """(mass_kg, mass_std_kg, statistical std_kg, reliable) of the state ``st``."""
     if cfg[C_POOLED] != 0.0:
         if st[S_PSEEN] == 0.0:
             theta0 = min(max(cfg[C_TH0], cfg[C_THMIN]), cfg[C_THMAX])
@@ -347,3 +370,52 @@ def step(st: np.ndarray, raw: np.ndarray, ring: np.ndarray, cfg: np.ndarray, tab
     std = math.sqrt(s_stat * s_stat + s_gain * s_gain)
     reliable = s_stat <= cfg[C_REL] * m
     return m, std, s_stat, reliable
+
+
+@njit(cache=True)
+def slip_step(st: np.ndarray, raw: np.ndarray, ring: np.ndarray, st_c: np.ndarray, raw_c: np.ndarray,
+              ring_c: np.ndarray, x_ring: np.ndarray, bad_ring: np.ndarray, delay: np.ndarray, cfg: np.ndarray,
+              tab: np.ndarray, coef: np.ndarray, sample: np.ndarray) -> tuple[float, float, float, bool]:
+    """Push one raw sample through the RLS with the wheels' slip taken off its acceleration
+    (RlsSensorConfig.slip_correction), as hdvmass.sensor.batch.slip_corrected does over a log.
+
+    ``st, raw, ring``: the uncorrected RLS, whose mass models the slip; ``st_c, raw_c, ring_c``: the corrected
+    one, fed each raw sample h steps late, so that after sample k it processes the regressor sample
+    j = k - 2h, whose correction differentiates x = v_w s / (1 + s) over j +- h, each x needing the force
+    and the uncorrected mass of its own sample (known h samples after it). ``x_ring`` (2h + 1,): x of the
+    samples k - 3h .. k - h; ``bad_ring`` (4h + 1,): the masked flags of the raw samples k - 4h .. k, none of
+    which may be set for j to enter; ``delay`` (h + 1, N_RAW): the raw samples k - h .. k. Returns the
+    corrected RLS's output."""
+    h = int(cfg[C_H])
+    n_l = 2 * h + 1
+    n_bad = 4 * h + 1
+    k = int(st[S_K])
+    step(st, raw, ring, cfg, tab, coef, sample, 0.0, True)
+    bad_ring[k % n_bad] = sample[R_BAD]
+    for c in range(N_RAW):
+        delay[k % (h + 1), c] = sample[c]
+    if k < h:
+        return output(st_c, cfg)
+    # x of the regressor sample i = k - h that the uncorrected RLS just processed (NaN without a force)
+    i_slot = (k - h) % n_l
+    f = st[S_FTR]
+    x = math.nan
+    if math.isfinite(f):
+        m = 1.0 / min(max(st[S_TH], cfg[C_THMIN]), cfg[C_THMAX])
+        # s = F_x / (C_x share m g cos(gamma)), hdvmass.sensor.slip.modelled_slip
+        f_z = cfg[C_SLIP_K] * m * G_MPS2 * math.cos(raw[i_slot, R_GRADE])
+        s = min(max(f / f_z, -cfg[C_SLIP_MAX]), cfg[C_SLIP_MAX])
+        x = raw[i_slot, R_SPEED] * s / (1.0 + s)
+    x_ring[(k - h) % n_l] = x
+    j = k - 2 * h
+    d = 0.0
+    ok = False
+    if j >= 2 * h:
+        # d(v_w s / (1 + s))/dt at j: the Savitzky-Golay derivative over j - h .. j + h
+        for c in range(n_l):
+            d += coef[c] * x_ring[(j - h + c) % n_l]
+        ok = math.isfinite(d)
+        for c in range(n_bad):
+            if bad_ring[c] != 0.0:
+                ok = False
+    return step(st_c, raw_c, ring_c, cfg, tab, coef, delay[(k - h) % (h + 1)], d if ok else 0.0, ok)

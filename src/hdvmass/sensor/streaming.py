@@ -4,8 +4,9 @@ One interface (:class:`StreamingEstimator`) for
 
 * :class:`RlsStream`: any RLS variant of :mod:`hdvmass.estimation.rls` with
   the regressors of eq. 4.1 and the thesis 4.3 selection, one sample at a
-  time in a compiled kernel (:mod:`hdvmass.sensor.rls_kernel`); it
-  reproduces :func:`hdvmass.sensor.batch.rls_trace` sample by sample;
+  time in a compiled kernel (:mod:`hdvmass.sensor.rls_kernel`), with the
+  offset and slip corrections of :class:`hdvmass.sensor.config.RlsSensorConfig`;
+  it reproduces :func:`hdvmass.sensor.batch.rls_trace` sample by sample;
 * :class:`SupervisedRlsStream`: the RLS, updated only while the LSTM
   supervisor says reliable and held otherwise (thesis figure 4.1);
 * :class:`LearnedStream`: a seq-to-one LSTM/GRU estimator.
@@ -17,6 +18,9 @@ previous value standing in for it.
 
 Delay: after sample k the RLS has used the data up to k - h, h being half
 the derivative window (0.25 s at 100 Hz); see :mod:`hdvmass.sensor.batch`.
+With ``RlsSensorConfig.slip_correction`` it is 2h: the slip of each sample
+needs the uncorrected RLS's mass there, and its derivative h samples more
+(:func:`hdvmass.sensor.rls_kernel.slip_step`, which runs both RLS).
 
 Seq-to-one networks and state. An estimator network was trained on windows
 of n_steps samples, each from a zero state, each starting at the onset of a
@@ -104,22 +108,23 @@ class RlsStream:
         unknown = [c for c in channels if c not in self._OPTIONAL]
         if unknown:
             raise ConfigError(f"channels {unknown}: expected some of {list(self._OPTIONAL)}")
-        if config.slip_correction:
-            raise ConfigError("RlsSensorConfig.slip_correction = True: the streaming RLS does not model the wheels' "
-                              "slip (it needs the traction force over each derivative window and a second RLS); "
-                              "expected slip_correction=False, or the batch call (hdvmass estimate "
-                              "--slip-correction)")
         self.vehicle, self.rate_hz, self.config = vehicle, float(rate_hz), config
         self.required = rls_required(config)
         self.channels = tuple(c for c in channels if c not in self.required)
         self._has = {c: c in self.channels or c in self.required for c in self._OPTIONAL}
         self._cfg, self._tab, self._coef = config.kernel_arrays(vehicle, self.rate_hz, self._has["clutch_engaged"],
                                                                 self._has["brake_pct"])
-        self.half_window = int(self._cfg[K.C_H])
+        h = int(self._cfg[K.C_H])
+        self.slip_correction = config.slip_correction
+        # the reported value's delay in samples: the slip correction needs h more (hdvmass.sensor.batch)
+        self.half_window = 2 * h if self.slip_correction else h
         n_w = max(1, int(self._cfg[K.C_NW]))
-        self._raw = np.zeros((2 * self.half_window + 1, K.N_RAW))
-        self._ring = np.zeros((n_w, 2))
-        self._st = np.zeros(K.N_ST)
+        # the RLS whose output is reported, and with the slip correction the uncorrected one beside it that
+        # models the slip (rls_kernel.slip_step)
+        self._raw, self._ring, self._st = np.zeros((2 * h + 1, K.N_RAW)), np.zeros((n_w, 2)), np.zeros(K.N_ST)
+        if self.slip_correction:
+            self._plain = (np.zeros(K.N_ST), np.zeros((2 * h + 1, K.N_RAW)), np.zeros((n_w, 2)))
+            self._slip = (np.zeros(2 * h + 1), np.zeros(4 * h + 1), np.zeros((h + 1, K.N_RAW)))
         self._sample = np.zeros(K.N_RAW)
         self._last = np.zeros(K.N_RAW)
         self.reset()
@@ -128,6 +133,13 @@ class RlsStream:
         self._raw[:] = 0.0
         self._ring[:] = 0.0
         K.init_state(self._st, self._cfg)
+        if self.slip_correction:
+            st, raw, ring = self._plain
+            raw[:] = 0.0
+            ring[:] = 0.0
+            K.init_state(st, self._cfg)
+            for a in self._slip:
+                a[:] = 0.0
         self._last[:] = 0.0
         self._last[K.R_CLUTCH] = 1.0
         self._started = False
@@ -138,7 +150,9 @@ class RlsStream:
         try:
             s[K.R_SPEED] = sample["speed_mps"]
             s[K.R_TORQUE] = sample["engine_torque_nm"]
-            s[K.R_OMEGA] = sample["engine_speed_rpm"] * OMEGA_PER_RPM
+            # in the float64 vector: a float32 value (a row of a float32 Parquet file) times a float stays float32
+            s[K.R_OMEGA] = sample["engine_speed_rpm"]
+            s[K.R_OMEGA] *= OMEGA_PER_RPM
             s[K.R_GEAR] = sample["gear"]
             s[K.R_CLUTCH] = sample["clutch_engaged"] if self._has["clutch_engaged"] else 1.0
             s[K.R_BRAKE] = sample["brake_pct"] if self._has["brake_pct"] else 0.0
@@ -163,7 +177,12 @@ class RlsStream:
 
     def update(self, sample: Mapping[str, float]) -> Estimate:
         self._fill(sample)
-        m, std, _, rel = K.step(self._st, self._raw, self._ring, self._cfg, self._tab, self._coef, self._sample)
+        if self.slip_correction:
+            m, std, _, rel = K.slip_step(*self._plain, self._st, self._raw, self._ring, *self._slip, self._cfg,
+                                         self._tab, self._coef, self._sample)
+        else:
+            m, std, _, rel = K.step(self._st, self._raw, self._ring, self._cfg, self._tab, self._coef, self._sample,
+                                    0.0, True)
         return Estimate(m, std, bool(rel and vehicle_mass_plausible(m, self.vehicle)))
 
     def update_detail(self, sample: Mapping[str, float]) -> tuple[Estimate, float, bool]:
@@ -214,8 +233,11 @@ class SupervisedRlsStream:
                 "accel_mps2" not in self.rls.required:
             self.rls = RlsStream(vehicle, rate_hz, config, (*channels, "accel_mps2"))
         # the supervisor reads the mass of the RLS it was trained on, uncorrected (as supervised_trace)
-        self.rls_seen = (None if config.offset == "none" else
-                         RlsStream(vehicle, rate_hz, replace(config, offset="none"), self.rls.channels))
+        self.rls_seen = (None if config.offset == "none" and not config.slip_correction else
+                         RlsStream(vehicle, rate_hz, replace(config, offset="none", slip_correction=False),
+                                   self.rls.channels))
+        # the slip-corrected RLS reports sample k - 2h where the supervisor has judged k - h: its flags wait
+        self.flag_delay = self.rls.half_window - (self.rls_seen or self.rls).half_window
         self.reset()
 
     def reset(self) -> None:
@@ -227,6 +249,7 @@ class SupervisedRlsStream:
         self._state = self.net.zero_state(1)
         self._n_steps = 0
         self._flag = False
+        self._flags: deque[bool] = deque(maxlen=self.flag_delay + 1)
         self._mass = self.start_mass_kg
         self._std = self.prior_std_kg
         self._seen = False
@@ -237,11 +260,13 @@ class SupervisedRlsStream:
 
     def update(self, sample: Mapping[str, float]) -> Estimate:
         est, m_j, used = self.rls.update_detail(sample)
+        seen = self.rls
         if self.rls_seen is not None:
-            m_j = self.rls_seen.update_detail(sample)[1]
-        h = self.rls.half_window
-        raw = self.rls._raw
-        k = int(self.rls._st[K.S_K]) - 1
+            seen = self.rls_seen
+            m_j = seen.update_detail(sample)[1]
+        h = seen.half_window
+        raw = seen._raw
+        k = int(seen._st[K.S_K]) - 1
         if k >= h:
             j_slot = (k - h) % raw.shape[0]
             vals = {"speed_mps": raw[j_slot, K.R_SPEED], "engine_speed_rpm": raw[j_slot, K.R_OMEGA] / OMEGA_PER_RPM,
@@ -258,7 +283,10 @@ class SupervisedRlsStream:
                 self._n_steps += 1
                 self._acc[:] = 0.0
                 self._n_acc = 0
-            if self._flag and used:
+            self._flags.append(self._flag)
+            # the flag of the regressor sample the reported RLS has just processed
+            flag = len(self._flags) > self.flag_delay and self._flags[0]
+            if flag and used:
                 self._seen = True
                 if self.n_average == 1:
                     self._mass, self._std = est.mass_kg, est.mass_std_kg
