@@ -35,6 +35,13 @@ def _rows(log, columns=None):
     return [dict(zip(cols, vals)) for vals in zip(*[np.asarray(src[c]) for c in cols])]
 
 
+def _assert_equals_trace(stream_out: np.ndarray, trace) -> None:
+    """A stream's (mass, std, reliable) rows equal a batch trace's."""
+    np.testing.assert_allclose(stream_out[:, 0], trace.mass_kg, rtol=1e-9)
+    np.testing.assert_allclose(stream_out[:, 1], trace.mass_std_kg, rtol=1e-9)
+    np.testing.assert_array_equal(stream_out[:, 2].astype(bool), trace.reliable)
+
+
 def _estimate_pct(df, config: RlsSensorConfig) -> float:
     """The RLS's signed error over the log's second half, where the window holds driving only."""
     log = check_log(df.drop(columns=[c for c in df.columns if c.startswith("true_")]), VEHICLE,
@@ -172,9 +179,7 @@ def test_slip_corrected_stream_equals_batch(config):
     stream = RlsStream(VEHICLE, log.rate_hz, config)
     assert stream.half_window == 2 * RlsStream(VEHICLE, log.rate_hz, replace(config, slip_correction=False)).half_window
     out = run_stream(stream, _rows(log))
-    np.testing.assert_allclose(out[:, 0], want.mass_kg, rtol=1e-9)
-    np.testing.assert_allclose(out[:, 1], want.mass_std_kg, rtol=1e-9)
-    np.testing.assert_array_equal(out[:, 2].astype(bool), want.reliable)
+    _assert_equals_trace(out, want)
     # the correction is in it: the uncorrected stream reads otherwise
     plain = run_stream(RlsStream(VEHICLE, log.rate_hz, replace(config, slip_correction=False)), _rows(log))
     assert np.abs(out[:, 0] - plain[:, 0]).max() > 10.0
@@ -199,9 +204,7 @@ def test_slip_corrected_stream_equals_batch_across_masked_gaps():
     want = rls_trace(log, VEHICLE, config)
     out = run_stream(RlsStream(VEHICLE, log.rate_hz, config), _rows(log, gappy))
     assert np.isfinite(out).all()
-    np.testing.assert_allclose(out[:, 0], want.mass_kg, rtol=1e-9)
-    np.testing.assert_allclose(out[:, 1], want.mass_std_kg, rtol=1e-9)
-    np.testing.assert_array_equal(out[:, 2].astype(bool), want.reliable)
+    _assert_equals_trace(out, want)
     # and the gaps cost samples: the corrected RLS used fewer than on the clean log
     clean = rls_core(check_log(df, VEHICLE, rls_required(config)), VEHICLE, config).used
     used = rls_core(log, VEHICLE, config).used
@@ -275,6 +278,4 @@ def test_slip_corrected_supervised_stream(mass_weighted_supervisor):
     always = SupervisorSettings(10.0, 0.0, average_s=5.0)
     want = supervised_trace(log, VEHICLE, sup, always, config)
     got = run_stream(SupervisedRlsStream(VEHICLE, log.rate_hz, sup, always, config), rows)
-    np.testing.assert_allclose(got[:, 0], want.mass_kg, rtol=1e-9)
-    np.testing.assert_allclose(got[:, 1], want.mass_std_kg, rtol=1e-9)
-    np.testing.assert_array_equal(got[:, 2].astype(bool), want.reliable)
+    _assert_equals_trace(got, want)
