@@ -47,7 +47,8 @@ from hdvmass.io.estimate import load_vehicle  # noqa: E402
 from hdvmass.learning.checkpoint import load_checkpoint  # noqa: E402
 from hdvmass.physics.effects import Effects  # noqa: E402
 from hdvmass.physics.vehicle import VehicleParams  # noqa: E402
-from hdvmass.sensor.batch import THESIS_RLS, SupervisorSettings, rls_required, supervised_trace  # noqa: E402
+from hdvmass.sensor.batch import (THESIS_RLS, SupervisorSettings, rls_required, supervised_trace,  # noqa: E402
+                                  supervisor_log_columns)
 from hdvmass.sensor.config import RlsSensorConfig  # noqa: E402
 from hdvmass.sensor.log_check import check_log  # noqa: E402
 from hdvmass.sensor.simlogs import random_pedal_logs, wltc_logs  # noqa: E402
@@ -85,7 +86,7 @@ def set_cells(sets: dict[str, list], veh: VehicleParams, exact_veh: VehicleParam
               config: RlsSensorConfig) -> dict[str, dict]:
     """:func:`cell` of each log set, the supervised RLS run with ``config`` (the exact-torque set with
     ``exact_veh``, whose file says so)."""
-    needed = list(dict.fromkeys(rls_required(THESIS_RLS) + [f for f in sup.feature_names if f != "mass_hat_kg"]))
+    needed = list(dict.fromkeys(rls_required(THESIS_RLS) + supervisor_log_columns(sup)))
     cells = {}
     for name, logs in sets.items():
         v = exact_veh if name == "random_pedal_exact_torque" else veh

@@ -231,8 +231,7 @@ def estimate_file(log_path: str | os.PathLike[str], vehicle: str, method: str, m
     else:
         needed = batch.rls_required(config)
         if ckpt is not None:
-            needed += [f for f in ckpt.feature_names if f not in needed and f not in
-                       ("mass_hat_kg", "excitation_db", "mass_hat_rate_pct_per_s")]
+            needed += [f for f in batch.supervisor_log_columns(ckpt) if f not in needed]
         log = check_log(df, veh, needed, name, max_gap_s)
         if ckpt is None:
             trace = batch.rls_trace(log, veh, config)

@@ -52,8 +52,8 @@ from hdvmass.sensor.slip import slip_acceleration_mps2
 __all__ = ["THESIS_RLS", "SUPERVISED_RLS", "EstimateTrace", "LearnedSettings", "RlsCore", "SupervisorSettings",
            "LearnedWindows",
            "learned_prior_std_kg", "learned_range_kg", "learned_trace", "learned_windows",
-           "RlsSelection", "rls_core", "rls_required", "rls_selection", "rls_trace", "slip_corrected",
-           "supervised_trace"]
+           "RLS_DERIVED_INPUTS", "RlsSelection", "rls_core", "rls_required", "rls_selection", "rls_trace",
+           "slip_corrected", "supervised_trace", "supervisor_log_columns"]
 
 
 @dataclass(frozen=True)
@@ -374,6 +374,15 @@ def _to_rate(idx_rate_hz: float, n: int, rate_hz: float, n_out: int) -> np.ndarr
     return np.minimum((np.arange(n) * idx_rate_hz / rate_hz + 1e-9).astype(np.int64), n_out - 1)
 
 
+# supervisor inputs the sensor computes from its own RLS, not columns of the log
+RLS_DERIVED_INPUTS = ("mass_hat_kg", "excitation_db", "mass_hat_rate_pct_per_s")
+
+
+def supervisor_log_columns(supervisor: Checkpoint) -> list[str]:
+    """The supervisor's inputs that a log must carry (all but :data:`RLS_DERIVED_INPUTS`)."""
+    return [f for f in supervisor.feature_names if f not in RLS_DERIVED_INPUTS]
+
+
 def supervisor_inputs(log: CheckedLog, core: RlsCore, features: tuple[str, ...], window_s: float) -> np.ndarray:
     """(T, F) supervisor inputs at the log rate: signals, the RLS mass, excitation features."""
     cols = {}
@@ -381,7 +390,7 @@ def supervisor_inputs(log: CheckedLog, core: RlsCore, features: tuple[str, ...],
     for f in features:
         if f == "mass_hat_kg":
             cols[f] = core.mass_kg
-        elif f in ("excitation_db", "mass_hat_rate_pct_per_s"):
+        elif f in RLS_DERIVED_INPUTS:
             if extra is None:
                 extra = excitation_features(core.phi_n[None], core.mass_kg[None], log.rate_hz, window_s)
             cols[f] = extra[f][0]
