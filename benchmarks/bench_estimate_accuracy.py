@@ -199,6 +199,7 @@ def main(argv: list[str] | None = None) -> int:
                     help="folder searched for supervisor*.pt and estimator_N4.pt (dvc repro's models/)")
     ap.add_argument("--supervisor", type=Path, default=None)
     ap.add_argument("--estimator", type=Path, default=None)
+    ap.add_argument("--no-estimator", action="store_true", help="leave out the LSTM rows (the RLS methods only)")
     ap.add_argument("--out", type=Path, default=ROOT / "reports" / "virtual_sensor.json")
     ap.add_argument("--n-pedal", type=int, default=40, help="random-pedal runs")
     ap.add_argument("--n-wltc", type=int, default=10, help="WLTC runs")
@@ -219,7 +220,7 @@ def main(argv: list[str] | None = None) -> int:
     # of the unseen masses, and its name sorts first
     supervisor = (_find(args.models, args.supervisor, "supervisor_multi_mass.pt")
                   or _find(args.models, None, "supervisor*.pt"))
-    estimator = _find(args.models, args.estimator, "estimator_N4.pt")
+    estimator = None if args.no_estimator else _find(args.models, args.estimator, "estimator_N4.pt")
     rng = np.random.default_rng(args.seed)
     # masses off every training grid (supervisor 12 t or 7-13 t in 500 kg steps, estimator 6.8 + k 0.5 t)
     m_pedal = np.round(rng.uniform(7050.0, 12450.0, args.n_pedal), 0)
