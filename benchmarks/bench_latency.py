@@ -109,6 +109,16 @@ def _nets():
     return est_ck, sup_ck
 
 
+def _mass_free_supervisor() -> Checkpoint:
+    """A supervisor of the thesis size on the inputs of the gain_free and mass_free variants."""
+    torch.manual_seed(1)
+    feats = ("speed_mps", "engine_speed_rpm", "engine_torque_nm", "accel_mps2", "excitation_db",
+             "mass_hat_rate_pct_per_s")
+    sup = SupervisorNet(replace(SUPERVISOR_NET, n_inputs=len(feats))).eval()
+    sn = MinMaxNormaliser(np.array([15, 600, -200, -1, 50.0, 0.0]), np.array([27, 2000, 1000, 1, 120.0, 5.0]), feats)
+    return Checkpoint(sup, "supervisor", "truck", feats, sn, None, {"rate_hz": 10.0, "threshold": 0.5})
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--hours", type=float, default=1.0, help="length of the batch log")
@@ -178,6 +188,16 @@ def main(argv: list[str] | None = None) -> int:
     sup_slip.reset()
     res["stream_us_per_sample"]["supervised_rls_100hz_offset_slip_correction"] = round(
         _per_call_us(sup_slip.update, rows[:30000], 2), 2)
+    # the gain_free / mass_free supervisors' inputs: the window's excitation and the RLS mass's rate of change
+    free_ck = _mass_free_supervisor()
+    for key, c in (("supervised_rls_100hz_offset_mass_free_inputs", SUPERVISED_RLS),
+                   ("supervised_rls_100hz_offset_slip_correction_mass_free_inputs",
+                    replace(SUPERVISED_RLS, slip_correction=True))):
+        st = SupervisedRlsStream(veh, 100.0, free_ck, SupervisorSettings(10.0, 0.5), c)
+        for r in rows[:2000]:
+            st.update(r)
+        st.reset()
+        res["stream_us_per_sample"][key] = round(_per_call_us(st.update, rows[:30000], 2), 2)
     # every sample flagged (threshold 0), so every used sample updates: the latest estimate against the
     # 60 s mean of reliable time (a running sum over a 6000-sample queue)
     for key, average_s in (("supervised_rls_100hz_all_reliable_latest", 0.0),

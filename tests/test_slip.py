@@ -279,3 +279,44 @@ def test_slip_corrected_supervised_stream(mass_weighted_supervisor):
     want = supervised_trace(log, VEHICLE, sup, always, config)
     got = run_stream(SupervisedRlsStream(VEHICLE, log.rate_hz, sup, always, config), rows)
     _assert_equals_trace(got, want)
+
+
+@pytest.mark.parametrize("slip_correction", [False, True])
+def test_streamed_mass_free_supervisor_inputs_equal_the_batch_ones(slip_correction):
+    # the gain_free / mass_free supervisors read the window's excitation and the RLS mass's rate of change:
+    # the stream computes them sample by sample, the batch path over the log; each supervisor step sees the
+    # mean of one block of them
+    from hdvmass.estimation.labelling import excitation_features
+    from hdvmass.learning.checkpoint import Checkpoint
+    from hdvmass.learning.models import NetConfig, SupervisorNet
+    from hdvmass.learning.normalise import MinMaxNormaliser
+
+    feats = ("speed_mps", "engine_speed_rpm", "engine_torque_nm", "accel_mps2", "excitation_db",
+             "mass_hat_rate_pct_per_s")
+    net = SupervisorNet(NetConfig(cell="lstm", hidden_units=4, n_layers=1, dropout=0.0, n_inputs=6)).eval()
+    norm = MinMaxNormaliser(np.array([15, 600, -200, -1, 50.0, 0.0]), np.array([27, 2000, 1000, 1, 120.0, 5.0]),
+                            feats)
+    sup = Checkpoint(net, "supervisor", "truck", feats, norm, None, {"rate_hz": 10.0, "threshold": 0.5})
+    df = _log(Effects(), duration_s=200.0)
+    config = replace(SUPERVISED_RLS, slip_correction=slip_correction, window_s=30.0)
+    log = check_log(df.drop(columns=[c for c in df.columns if c.startswith("true_")]), VEHICLE,
+                    rls_required(config) + ["accel_mps2"])
+    stream = SupervisedRlsStream(VEHICLE, log.rate_hz, sup, SupervisorSettings(10.0, 0.5), config)
+    seen_z = []
+    real_step = stream.net.step
+
+    def recording(z, state):
+        seen_z.append(np.asarray(z, dtype=float)[0].copy())
+        return real_step(z, state)
+
+    stream.net.step = recording
+    run_stream(stream, _rows(log))
+    # the batch path's inputs, from the RLS the supervisor reads (offset none, no slip), per regressor sample
+    core = rls_core(log, VEHICLE, replace(config, offset="none", slip_correction=False))
+    x = batch.supervisor_inputs(log, core, feats, config.window_s)
+    extra = excitation_features(core.phi_n[None], core.mass_kg[None], log.rate_hz, config.window_s)
+    assert np.ptp(extra["excitation_db"]) > 10.0 and extra["mass_hat_rate_pct_per_s"].max() > 0.1
+    block = stream.block
+    n = len(seen_z)
+    want = norm.transform(x[: n * block].reshape(n, block, -1).mean(axis=1).astype(np.float32))
+    np.testing.assert_allclose(np.array(seen_z), want, rtol=1e-6, atol=1e-6)

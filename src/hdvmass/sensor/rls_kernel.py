@@ -49,9 +49,10 @@ N_RAW = 11
  S_STD_STAT, S_SEEN, S_LAST_USABLE,
  # the pooled fit (hdvmass.sensor.pooled): its sums, the stopped samples in a row, the held estimate
  S_PS1, S_PSP, S_PSPP, S_PSY, S_PSPY, S_PSYY, S_STOPPED, S_PMASS, S_PSTAT, S_PSEEN, S_PCURRENT,
- # eq. 3.41's traction force of the last regressor sample (NaN where no gear is engaged or it was not computed)
- S_FTR) = range(27)
-N_ST = 27
+ # eq. 3.41's traction force of the last regressor sample (NaN where no gear is engaged or it was not computed),
+ # and the phi it entered the RLS with (0 where it was not used)
+ S_FTR, S_PHI) = range(28)
+N_ST = 28
 
 # config slots
 (C_VARIANT, C_H, C_NW, C_R, C_TH0, C_W, C_LAM, C_PMAX, C_RESET, C_LAM2, C_R2, C_TH20, C_PMAX2,
@@ -345,6 +346,7 @@ def step(st: np.ndarray, raw: np.ndarray, ring: np.ndarray, cfg: np.ndarray, tab
             st[S_STD_STAT] = m * m * math.sqrt(var_th)
             st[S_SEEN] = 1.0
         st[S_LAST_USABLE] = 1.0 if usable else 0.0
+        st[S_PHI] = phi
         if cfg[C_POOLED] != 0.0:
             _pooled_step(st, cfg)
     return output(st, cfg)

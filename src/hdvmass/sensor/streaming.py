@@ -201,16 +201,21 @@ class SupervisedRlsStream:
     up and the sample is used by the RLS, and holds otherwise; the update is
     the latest RLS estimate, or the mean of the last ``settings.average_s``
     seconds of them (:func:`hdvmass.estimation.supervised.supervised_estimate`,
-    as the batch path).
+    as the batch path). The supervisor may read any variant's inputs: the
+    signals, the RLS mass, or the window's excitation and the RLS mass's rate
+    of change (:func:`hdvmass.estimation.labelling.excitation_features`, the
+    ``gain_free`` and ``mass_free`` variants), computed sample by sample.
     """
+
+    _INPUTS = ("speed_mps", "engine_speed_rpm", "engine_torque_nm", "accel_mps2", "mass_hat_kg", "excitation_db",
+               "mass_hat_rate_pct_per_s")
 
     def __init__(self, vehicle: VehicleParams, rate_hz: float, supervisor: Checkpoint, settings: SupervisorSettings,
                  config: RlsSensorConfig = SUPERVISED_RLS,
                  channels: Sequence[str] = ("clutch_engaged", "brake_pct", "grade_rad")) -> None:
         if supervisor.input_normaliser is None:
             raise ConfigError("supervised-rls: the supervisor checkpoint carries no input normalisation")
-        bad = [f for f in supervisor.feature_names
-               if f not in ("speed_mps", "engine_speed_rpm", "engine_torque_nm", "accel_mps2", "mass_hat_kg")]
+        bad = [f for f in supervisor.feature_names if f not in self._INPUTS]
         if bad:
             raise ConfigError(f"supervised-rls stream: supervisor inputs {bad} are not supported when streaming "
                               "(use the batch call)")
@@ -238,6 +243,10 @@ class SupervisedRlsStream:
                                    self.rls.channels))
         # the slip-corrected RLS reports sample k - 2h where the supervisor has judged k - h: its flags wait
         self.flag_delay = self.rls.half_window - (self.rls_seen or self.rls).half_window
+        # the mass-free inputs (hdvmass.estimation.labelling.excitation_features) over the RLS's window and 1 s
+        self._excitation = any(f in ("excitation_db", "mass_hat_rate_pct_per_s") for f in self.features)
+        self._n_info = int(round(config.window_s * rate_hz))
+        self._lag = max(1, int(round(rate_hz)))
         self.reset()
 
     def reset(self) -> None:
@@ -250,6 +259,9 @@ class SupervisedRlsStream:
         self._n_steps = 0
         self._flag = False
         self._flags: deque[bool] = deque(maxlen=self.flag_delay + 1)
+        self._phi2: deque[float] = deque()  # phi^2 of the last n_info regressor samples, and their sum
+        self._info = 0.0
+        self._m_hist: deque[float] = deque(maxlen=self._lag + 1)  # the RLS mass of the last lag + 1 samples
         self._mass = self.start_mass_kg
         self._std = self.prior_std_kg
         self._seen = False
@@ -257,6 +269,20 @@ class SupervisedRlsStream:
         self._reliable: deque[tuple[float, float]] = deque()  # the last n_average reliable (mass, std)
         self._sum_mass = 0.0
         self._sum_std = 0.0
+
+    def _excitation_inputs(self, phi_n: float, mass_kg: float) -> dict[str, float]:
+        """excitation_db and mass_hat_rate_pct_per_s of the newest regressor sample, as
+        :func:`hdvmass.estimation.labelling.excitation_features` computes them over a whole log: the
+        information sum(phi^2) over the RLS window in dB re 1 N^2, |d m_hat/dt| / m_hat over 1 s in %/s
+        (against the first sample's mass until 1 s has passed)."""
+        p2 = phi_n * phi_n
+        self._phi2.append(p2)
+        self._info += p2
+        if len(self._phi2) > self._n_info:
+            self._info -= self._phi2.popleft()
+        self._m_hist.append(mass_kg)
+        rate = abs(mass_kg - self._m_hist[0]) / mass_kg * 100.0 * self.rls.rate_hz / self._lag
+        return {"excitation_db": 10.0 * math.log10(max(self._info, 1.0)), "mass_hat_rate_pct_per_s": rate}
 
     def update(self, sample: Mapping[str, float]) -> Estimate:
         est, m_j, used = self.rls.update_detail(sample)
@@ -272,6 +298,8 @@ class SupervisedRlsStream:
             vals = {"speed_mps": raw[j_slot, K.R_SPEED], "engine_speed_rpm": raw[j_slot, K.R_OMEGA] / OMEGA_PER_RPM,
                     "engine_torque_nm": raw[j_slot, K.R_TORQUE], "accel_mps2": raw[j_slot, K.R_ACCEL],
                     "mass_hat_kg": m_j}
+            if self._excitation:
+                vals.update(self._excitation_inputs(float(seen._st[K.S_PHI]), m_j))
             self._acc += np.array([vals[f] for f in self.features])
             self._n_acc += 1
             if self._n_acc == self.block:
