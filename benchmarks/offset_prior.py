@@ -82,26 +82,33 @@ def log_sets(veh: VehicleParams, seed: int, effects_update: dict | None = None) 
             "wltc": wltc_logs(veh, 7400.0, 500.0, 10, seed=seed + 7, cycle_start_s=0.0, effects=effects)}
 
 
+def set_rows(logs: list, veh: VehicleParams, sup, settings, config: RlsSensorConfig) -> list[dict]:
+    """One row per run of ``logs``, the supervised RLS run with ``config``: true mass, gain error, final
+    estimate and std, reliable at the end, and the share of the log the supervisor flags."""
+    needed = list(dict.fromkeys(rls_required(THESIS_RLS) + supervisor_log_columns(sup)))
+    rows = []
+    for df, sc in logs:
+        log = check_log(df.drop(columns=[c for c in df.columns if c.startswith("true_")]), veh, needed)
+        tr = supervised_trace(log, veh, sup, settings, config)
+        rows.append({"mass_kg": float(sc["mass_kg"]), "gain": float(sc["torque_gain_error"]),
+                     "estimate_kg": float(tr.mass_kg[-1]), "std_kg": float(tr.mass_std_kg[-1]),
+                     "reliable": bool(tr.reliable[-1]), "flag_share": float(tr.info["flag_share"])})
+    return rows
+
+
 def set_cells(sets: dict[str, list], veh: VehicleParams, exact_veh: VehicleParams, sup, settings,
               config: RlsSensorConfig) -> dict[str, dict]:
     """:func:`cell` of each log set, the supervised RLS run with ``config`` (the exact-torque set with
     ``exact_veh``, whose file says so)."""
-    needed = list(dict.fromkeys(rls_required(THESIS_RLS) + supervisor_log_columns(sup)))
-    cells = {}
-    for name, logs in sets.items():
-        v = exact_veh if name == "random_pedal_exact_torque" else veh
-        rows = []
-        for df, sc in logs:
-            log = check_log(df.drop(columns=[c for c in df.columns if c.startswith("true_")]), v, needed)
-            tr = supervised_trace(log, v, sup, settings, config)
-            rows.append((float(sc["mass_kg"]), float(sc["torque_gain_error"]), float(tr.mass_kg[-1]),
-                         float(tr.mass_std_kg[-1]), bool(tr.reliable[-1])))
-        cells[name] = cell(rows)
-    return cells
+    return {name: cell(set_rows(logs, exact_veh if name == "random_pedal_exact_torque" else veh, sup, settings,
+                                config))
+            for name, logs in sets.items()}
 
 
-def cell(rows: list[tuple[float, float, float, float, bool]]) -> dict:
-    m, g, est, std, ok = (np.array(c) for c in zip(*rows))
+def cell(rows: list[dict]) -> dict:
+    """The figures of one log set from :func:`set_rows`'s rows."""
+    m, g, est, std, ok = (np.array([r[k] for r in rows]) for k in ("mass_kg", "gain", "estimate_kg", "std_kg",
+                                                                   "reliable"))
     err = 100 * (est / m - 1)
     err_g = 100 * (est / (m * (1 + g)) - 1)
     return {"n_runs": int(m.size), "share_within_3_pct": float(np.mean(np.abs(err) <= 3)),

@@ -45,30 +45,15 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from hdvmass.io.estimate import load_vehicle  # noqa: E402
 from hdvmass.learning.checkpoint import load_checkpoint  # noqa: E402
-from hdvmass.sensor.batch import (SUPERVISED_RLS, THESIS_RLS, SupervisorSettings, rls_required,  # noqa: E402
-                                  supervised_trace, supervisor_log_columns)
-from hdvmass.sensor.log_check import check_log  # noqa: E402
+from hdvmass.sensor.batch import SUPERVISED_RLS, SupervisorSettings  # noqa: E402
 from machine import cpu_model  # noqa: E402  (benchmarks/machine.py)
-from offset_prior import cell, exact_torque_vehicle, log_sets  # noqa: E402
+from offset_prior import cell, exact_torque_vehicle, log_sets, set_rows  # noqa: E402
 
 SENSORS = {"default": SUPERVISED_RLS, "slip_correction": replace(SUPERVISED_RLS, slip_correction=True)}
 
 
-def run_set(logs: list, veh, sup, settings: SupervisorSettings, config) -> list[dict]:
-    """One row per run: true mass, gain error, final estimate and std, reliable, share of the log flagged."""
-    needed = list(dict.fromkeys(rls_required(THESIS_RLS) + supervisor_log_columns(sup)))
-    rows = []
-    for df, sc in logs:
-        log = check_log(df.drop(columns=[c for c in df.columns if c.startswith("true_")]), veh, needed)
-        tr = supervised_trace(log, veh, sup, settings, config)
-        rows.append({"mass_kg": float(sc["mass_kg"]), "gain": float(sc["torque_gain_error"]),
-                     "estimate_kg": float(tr.mass_kg[-1]), "std_kg": float(tr.mass_std_kg[-1]),
-                     "reliable": bool(tr.reliable[-1]), "flag_share": float(tr.info["flag_share"])})
-    return rows
-
-
 def summarise(rows: list[dict], rare: float | None = None) -> dict:
-    out = cell([(r["mass_kg"], r["gain"], r["estimate_kg"], r["std_kg"], r["reliable"]) for r in rows])
+    out = cell(rows)
     flag = np.array([r["flag_share"] for r in rows])
     out["mean_flag_share"] = float(flag.mean())
     if rare is not None:
@@ -123,8 +108,8 @@ def main(argv: list[str] | None = None) -> int:
             res[name] = {}
             for label, config in SENSORS.items():
                 res[name][label] = {
-                    set_name: summarise(run_set(logs, exact_veh if set_name == "random_pedal_exact_torque" else veh,
-                                                sup, settings, config),
+                    set_name: summarise(set_rows(logs, exact_veh if set_name == "random_pedal_exact_torque" else veh,
+                                                 sup, settings, config),
                                         args.rare_flag_share if set_name == "random_pedal" else None)
                     for set_name, logs in sets.items()}
     set_names = ("random_pedal", "random_pedal_exact_torque", "wltc")

@@ -59,7 +59,7 @@ from hdvmass.estimation.supervised import average_samples
 from hdvmass.learning.checkpoint import Checkpoint
 from hdvmass.physics.vehicle import VehicleParams
 from hdvmass.sensor import rls_kernel as K
-from hdvmass.sensor.batch import (SUPERVISED_RLS, LearnedSettings, SupervisorSettings, learned_prior_std_kg,
+from hdvmass.sensor.batch import (RLS_DERIVED_INPUTS, SUPERVISED_RLS, LearnedSettings, SupervisorSettings, learned_prior_std_kg,
                                   learned_range_kg, rls_required)
 from hdvmass.sensor.config import OMEGA_PER_RPM, RlsSensorConfig
 from hdvmass.sensor.plausibility import SUPERVISED_MAX_REL_STD, inside_network_range, vehicle_mass_plausible
@@ -207,8 +207,7 @@ class SupervisedRlsStream:
     ``gain_free`` and ``mass_free`` variants), computed sample by sample.
     """
 
-    _INPUTS = ("speed_mps", "engine_speed_rpm", "engine_torque_nm", "accel_mps2", "mass_hat_kg", "excitation_db",
-               "mass_hat_rate_pct_per_s")
+    _INPUTS = ("speed_mps", "engine_speed_rpm", "engine_torque_nm", "accel_mps2", *RLS_DERIVED_INPUTS)
 
     def __init__(self, vehicle: VehicleParams, rate_hz: float, supervisor: Checkpoint, settings: SupervisorSettings,
                  config: RlsSensorConfig = SUPERVISED_RLS,
@@ -244,7 +243,7 @@ class SupervisedRlsStream:
         # the slip-corrected RLS reports sample k - 2h where the supervisor has judged k - h: its flags wait
         self.flag_delay = self.rls.half_window - (self.rls_seen or self.rls).half_window
         # the mass-free inputs (hdvmass.estimation.labelling.excitation_features) over the RLS's window and 1 s
-        self._excitation = any(f in ("excitation_db", "mass_hat_rate_pct_per_s") for f in self.features)
+        self._excitation = any(f in RLS_DERIVED_INPUTS and f != "mass_hat_kg" for f in self.features)
         self._n_info = int(round(config.window_s * rate_hz))
         self._lag = max(1, int(round(rate_hz)))
         self.reset()
