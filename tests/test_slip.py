@@ -124,6 +124,30 @@ def test_the_supervisor_still_reads_the_uncorrected_rls(mass_weighted_supervisor
     assert np.abs(corrected.mass_kg - plain.mass_kg).max() > 10.0
 
 
+def test_without_the_offset_correction_the_uncorrected_rls_runs_once(mass_weighted_supervisor):
+    """With the slip correction and offset none, the RLS the supervisor reads is the one the slip is modelled
+    at: the batch call runs it once, and the result is that of modelling the slip at it explicitly."""
+    df = _log(Effects(), duration_s=200.0)
+    config = replace(SUPERVISED_RLS, offset="none", slip_correction=True)
+    log = check_log(df.drop(columns=[c for c in df.columns if c.startswith("true_")]), VEHICLE,
+                    rls_required(config) + ["accel_mps2"])
+    settings = SupervisorSettings(10.0, 0.5, average_s=5.0)
+    with mock.patch.object(batch, "rls_core", wraps=batch.rls_core) as counted:
+        got = supervised_trace(log, VEHICLE, mass_weighted_supervisor, settings, config)
+    assert counted.call_count == 2                  # the uncorrected RLS, then the corrected one
+    real_core = batch.rls_core
+
+    def recomputing(*args, slip_mass_kg=None, **kwargs):   # models the slip at a fresh uncorrected RLS
+        return real_core(*args, **kwargs)
+
+    with mock.patch.object(batch, "rls_core", recomputing):
+        want = supervised_trace(log, VEHICLE, mass_weighted_supervisor, settings, config)
+    np.testing.assert_array_equal(got.mass_kg, want.mass_kg)
+    np.testing.assert_array_equal(got.mass_std_kg, want.mass_std_kg)
+    np.testing.assert_array_equal(got.reliable, want.reliable)
+    assert got.reliable.mean() > 0.3
+
+
 def test_the_corrected_estimate_uses_no_later_samples():
     df = _log(Effects(), duration_s=300.0)
     log_df = df.drop(columns=[c for c in df.columns if c.startswith("true_")])

@@ -412,12 +412,18 @@ def supervised_trace(log: CheckedLog, vehicle: VehicleParams, supervisor: Checkp
         raise ConfigError("supervised-rls: expected a supervisor checkpoint with its input normalisation")
     _check_rate(log, settings.rate_hz, "supervisor")
     selection = rls_selection(log, vehicle, config)
-    core = rls_core(log, vehicle, config, selection)
-    # the supervisor reads the mass of the RLS it was trained on: with the offset correction on, the
+    # the supervisor reads the mass of the RLS it was trained on: with the offset or slip correction on, the
     # uncorrected one (the same selection and window, so the same excitation to judge); the estimate is the
     # corrected RLS's
-    seen_by_supervisor = (core if config.offset == "none" and not config.slip_correction else
-                          rls_core(log, vehicle, replace(config, offset="none", slip_correction=False), selection))
+    plain = config.offset == "none" and not config.slip_correction
+    seen_by_supervisor = None if plain else rls_core(log, vehicle, replace(config, offset="none",
+                                                                          slip_correction=False), selection)
+    # the slip correction models the slip at the mass of the RLS without it, which with no offset
+    # correction is the one the supervisor reads: computed once
+    slip_mass_kg = (seen_by_supervisor.mass_kg if config.slip_correction and config.offset == "none" else None)
+    core = rls_core(log, vehicle, config, selection, slip_mass_kg)
+    if seen_by_supervisor is None:
+        seen_by_supervisor = core
     x = supervisor_inputs(log, seen_by_supervisor, supervisor.feature_names, config.window_s)
     xr = resample_continuous(x.T, log.rate_hz, settings.rate_hz).T.astype(np.float32)
     # the network runs on sequences of the length it was trained on, one after the other from a zero state
