@@ -195,11 +195,33 @@ def _mutations(df: pd.DataFrame) -> dict[str, tuple[pd.DataFrame, str]]:
         "grade in percent": (pct_grade, "grade_rad"),
         "two runs": (pd.concat([df.assign(scenario_id=0), df.assign(scenario_id=1)]), "2 runs"),
         "no rows": (df.iloc[:0], "empty"),
+        "accelerometer in g": (df.assign(accel_mps2=df["accel_mps2"] / 9.81), "(the accelerometer in g?)"),
+        "accelerometer in g, no grade": (df.assign(accel_mps2=df["accel_mps2"] / 9.81).drop(columns="grade_rad"),
+                                         "(the accelerometer in g?)"),
+        "stuck torque": (df.assign(engine_torque_nm=600.0), "column 'engine_torque_nm' is 600 in all 3000 rows"),
+        "never moves": (df.assign(speed_mps=0.0), "the vehicle never moves"),
+        "engine speed dropout of 1 s": (_zeroed(df, "engine_speed_rpm", 1000, 50),
+                                        "column 'engine_speed_rpm' drops from"),
+        "time as dates": (df.assign(t_s=pd.to_datetime(df["t_s"], unit="s")), "holds dates and times"),
+        "name with a space": (df.rename(columns={"speed_mps": " speed_mps"}), "found ' speed_mps'"),
+        "pedal as a fraction": (df.assign(pedal_pct=df["pedal_pct"] / 100.0), "a fraction 0..1? expected 0..100 %"),
+        "gear a hair below 8": (df.astype({"gear": float}).assign(gear=lambda d: d["gear"].where(d.index != 7, 7.9999999)),
+                                "column 'gear' = 7.9999999 at row 7"),
     }
 
 
+def _zeroed(df: pd.DataFrame, col: str, start: int, n_rows: int) -> pd.DataFrame:
+    """``col`` at exactly 0 for ``n_rows`` rows from ``start``: the value lost on the bus."""
+    out = df.copy()
+    out.loc[start: start + n_rows - 1, col] = 0.0
+    return out
+
+
 BAD_CASES = ["dead torque", "torque in kN m", "clock 4x fast", "speed as true/false", "elevation in mm", "missing column", "NaN run", "speed in km/h", "engine speed in rad/s", "duplicated time stamp",
-             "time going back", "text in a number column", "grade in percent", "two runs", "no rows"]
+             "time going back", "text in a number column", "grade in percent", "two runs", "no rows",
+             "accelerometer in g", "accelerometer in g, no grade", "stuck torque", "never moves",
+             "engine speed dropout of 1 s", "time as dates", "name with a space",
+             "gear a hair below 8", "pedal as a fraction"]
 
 
 @pytest.mark.parametrize("case", BAD_CASES)
@@ -224,6 +246,88 @@ def test_short_nan_gap_is_masked_and_reported(tmp_path, base_log, capsys):
     assert main(_estimate(log, "--method", "rls", "--json")) == 0
     text = capsys.readouterr().out
     assert '"masked_samples": 5' in text
+
+
+@pytest.mark.parametrize("col", ["engine_speed_rpm", "speed_mps"])
+def test_short_dropout_to_zero_is_masked_like_a_gap(tmp_path, base_log, capsys, col):
+    import json
+
+    clean, dropped = tmp_path / "clean.parquet", tmp_path / "dropped.parquet"
+    base_log.to_parquet(clean, index=False)
+    _zeroed(base_log, col, 1000, 6).to_parquet(dropped, index=False)  # 0.12 s at 50 Hz
+    assert main(_estimate(clean, "--method", "rls", "--json")) == 0
+    want = json.loads(capsys.readouterr().out)
+    assert main(_estimate(dropped, "--method", "rls", "--json")) == 0
+    got = json.loads(capsys.readouterr().out)
+    assert got["masked_samples"] == 6 and want["masked_samples"] == 0
+    # the masked samples and their derivative windows are not used: the estimate barely moves
+    assert abs(got["final_mass_kg"] - want["final_mass_kg"]) < 0.01 * want["final_mass_kg"]
+
+
+def test_a_float_epoch_clock_reads_as_the_round_rate(tmp_path, base_log, capsys):
+    """Time stamps in seconds since 1970 (float64 rounds each to 2.4e-7 s) give the same estimate at the
+    same rate as seconds from the start."""
+    import json
+
+    results = []
+    for offset in (0.0, 1.7e9):
+        log = tmp_path / f"log{offset:.0f}.parquet"
+        base_log.iloc[::5].assign(t_s=lambda d: d["t_s"] + offset).to_parquet(log, index=False)   # 10 Hz
+        assert main(_estimate(log, "--method", "rls", "--json")) == 0
+        results.append(json.loads(capsys.readouterr().out))
+    assert results[0]["rate_hz"] == results[1]["rate_hz"] == 10.0
+    assert results[1]["final_mass_kg"] == pytest.approx(results[0]["final_mass_kg"], rel=1e-6)
+
+
+def test_header_and_run_settings_errors(tmp_path, base_log, models, capsys):
+    from hdvmass.errors import DataError
+    from hdvmass.io.estimate import load_vehicle
+    from hdvmass.sensor.log_check import check_log
+
+    twice = pd.concat([base_log, base_log[["speed_mps"]]], axis=1)
+    with pytest.raises(DataError, match=r"column\(s\) \['speed_mps'\] appear more than once"):
+        check_log(twice, load_vehicle("truck"), ["speed_mps"])
+    two_level = base_log.set_axis(pd.MultiIndex.from_tuples([(c, "SI") for c in base_log]), axis=1)
+    with pytest.raises(DataError, match="the header has 2 levels"):
+        check_log(two_level, load_vehicle("truck"), ["speed_mps"])
+    log = tmp_path / "log.parquet"
+    base_log.to_parquet(log, index=False)
+    short = tmp_path / "short.parquet"
+    base_log.iloc[:40].to_parquet(short, index=False)
+    broken = torch.load(models / "supervisor.pt", weights_only=True)
+    broken["extra"]["rate_hz"] = float("nan")
+    torch.save(broken, tmp_path / "sup_nan.pt")
+    (tmp_path / "notes.pt").write_text("not a checkpoint\n")
+    latin1 = tmp_path / "truck_de.yaml"
+    from hdvmass.config import CONF_DIR
+
+    latin1.write_bytes((CONF_DIR / "vehicle" / "truck.yaml").read_bytes() + "# Prüfstand\n".encode("cp1252"))
+    readonly = tmp_path / "readonly.csv"
+    readonly.write_text("kept\n")
+    readonly.chmod(0o444)
+    cases = [
+        # the slip correction's window is longer than a 0.8 s log: the prior, not a traceback
+        (_estimate(short, "--method", "rls", "--slip-correction", "--json"), 0, '"final_reliable": false'),
+        (_estimate(base_log.iloc[:20].to_parquet(tmp_path / "s20.parquet") or tmp_path / "s20.parquet",
+                   "--method", "rls"), 2, "20 samples (0.40 s at 50 Hz) are fewer than the 27-sample"),
+        (_estimate(log, "--method", "rls", "--max-gap-s", "1e307"), 0, "final estimate"),
+        (_estimate(log, "--method", "supervised-rls", "--model", str(tmp_path / "sup_nan.pt")), 2,
+         f"--model {tmp_path / 'sup_nan.pt'}: supervisor checkpoint: supervisor rate_hz = nan"),
+        (_estimate(log, "--method", "lstm", "--model", str(tmp_path / "notes.pt")), 2,
+         "not a PyTorch checkpoint (the file begins b'not a ch')"),
+        (_estimate(log, "--method", "lstm", "--model", str(log)), 2, "not a PyTorch checkpoint"),
+        (["estimate", str(log), "--vehicle", str(latin1), "--method", "rls"], 2, "not UTF-8 text (byte 0xfc"),
+        (_estimate(log, "--method", "rls", "--out", str(readonly)), 2, "the existing file is read-only"),
+        (["export-onnx", str(tmp_path)], 2, "is a directory; expected a checkpoint file"),
+    ]
+    for argv, code, expected in cases:
+        assert main(argv) == code, argv
+        captured = capsys.readouterr()
+        text = captured.err.strip() if code else captured.out
+        assert expected in text, (argv, text)
+        if code:
+            assert text.startswith("error: ") and len(text.splitlines()) == 1 and "weights_only" not in text
+    assert readonly.read_text() == "kept\n"
 
 
 def test_wrong_vehicle_model_and_files(tmp_path, base_log, models, capsys):

@@ -14,7 +14,7 @@ from hdvmass.sensor.batch import SUPERVISED_RLS, THESIS_RLS, rls_core, rls_requi
 from hdvmass.sensor.config import RlsSensorConfig
 from hdvmass.sensor.log_check import check_log
 from hdvmass.sensor.pooled import N_SUMS, PHI_SCALE_N, offset_from_sums, pooled_sums
-from hdvmass.sensor.simlogs import random_pedal_logs
+from hdvmass.sensor.simlogs import random_pedal_logs, with_standstill
 from hdvmass.sensor.streaming import RlsStream, run_stream
 
 
@@ -103,10 +103,8 @@ def test_offset_correction_removes_a_torque_offset(truck):
 @pytest.mark.parametrize("variant", ["sliding_window", "constant_forgetting"])
 def test_offset_stream_equals_batch(truck, variant):
     df, _ = random_pedal_logs(truck, [9800.0], duration_s=330.0, seed=21)[0]
-    # a standstill longer than standstill_s = 10 s in the middle restarts the pooled sums
-    df = df.copy()
-    df.loc[(df["t_s"] >= 149.0) & (df["t_s"] < 166.0), "gear"] = 0
-    df.loc[(df["t_s"] >= 150.0) & (df["t_s"] < 165.0), "speed_mps"] = 0.0
+    # a standstill of 15 s in the middle, longer than standstill_s = 10 s, restarts the pooled sums
+    df = with_standstill(df, 150.0, 165.0)
     cfg = RlsSensorConfig(variant=variant, offset="pooled", standstill_s=10.0, min_net_force_n=None,
                           regressors=RegressorConfig(exclude_pedal_released=True))
     log = check_log(df, truck, rls_required(cfg))

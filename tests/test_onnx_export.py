@@ -91,5 +91,5 @@ def test_cli_export_onnx(tmp_path, capsys):
     bad = tmp_path / "not_a_model.pt"
     bad.write_bytes(b"\x00garbage")
     assert main(["export-onnx", str(bad), "--out", str(tmp_path / "x.onnx")]) == 2
-    assert "not a readable checkpoint" in capsys.readouterr().err
+    assert "not a PyTorch checkpoint" in capsys.readouterr().err
     assert not (tmp_path / "x.onnx").exists()

@@ -11,7 +11,7 @@ from hdvmass.sensor.batch import rls_core, rls_required, rls_trace
 from hdvmass.sensor.config import RlsSensorConfig
 from hdvmass.sensor.log_check import check_log
 from hdvmass.sensor.pooled import pooled_fit
-from hdvmass.sensor.simlogs import random_pedal_logs
+from hdvmass.sensor.simlogs import random_pedal_logs, with_standstill
 from hdvmass.sensor.streaming import RlsStream, run_stream
 
 POOLED = RlsSensorConfig(update="pooled", regressors=RegressorConfig(exclude_pedal_released=True))
@@ -72,11 +72,8 @@ def test_a_long_standstill_restarts_the_fit_a_short_one_does_not():
 
 def test_pooled_sensor_stream_equals_batch(truck):
     df, _ = random_pedal_logs(truck, [9800.0], duration_s=330.0, seed=21)[0]
-    # the speed reads 0 for 15 s in the middle: a standstill longer than standstill_s = 10 s; neutral a
-    # second either side, so that no derivative window spans the jump of the speed
-    df = df.copy()
-    df.loc[(df["t_s"] >= 149.0) & (df["t_s"] < 166.0), "gear"] = 0
-    df.loc[(df["t_s"] >= 150.0) & (df["t_s"] < 165.0), "speed_mps"] = 0.0
+    # a standstill of 15 s in the middle, longer than standstill_s = 10 s, restarts the pooled sums
+    df = with_standstill(df, 150.0, 165.0)
     log = check_log(df, truck, rls_required(POOLED))
     cfg = RlsSensorConfig(update="pooled", standstill_s=10.0, regressors=RegressorConfig(exclude_pedal_released=True))
     batch = rls_trace(log, truck, cfg)

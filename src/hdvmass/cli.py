@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -10,6 +11,17 @@ from hdvmass.errors import HdvmassError, run_user_command  # noqa: F401  (re-exp
 
 
 def main(argv: list[str] | None = None) -> int:
+    try:
+        return _main(argv)
+    except BrokenPipeError:
+        # the reader of the output left (`hdvmass estimate ... | head`): what it wanted it got; the
+        # interpreter's own flush at exit must not fail on the closed pipe either (Python's signal docs)
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0
+
+
+def _main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog="hdvmass", description="Heavy-duty vehicle mass estimation")
     sub = ap.add_subparsers(dest="command", required=True)
     cp = sub.add_parser("compose-params", help="compose conf/ with Hydra into params.yaml")

@@ -16,6 +16,7 @@ import argparse
 import json
 import math
 import os
+import stat
 import sys
 from pathlib import Path
 from typing import Any
@@ -80,12 +81,19 @@ def load_vehicle(name_or_yaml: str):
     if not path.is_file():
         raise ConfigError(f"--vehicle {path}: no such file")
     try:
-        raw = yaml.safe_load(path.read_text())
+        raw = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"--vehicle {path}: not UTF-8 text (byte 0x{exc.object[exc.start]:02x} at offset "
+                          f"{exc.start}); expected a UTF-8 YAML file") from None
     except yaml.YAMLError as exc:
         raise ConfigError(f"--vehicle {path}: not valid YAML ({str(exc).splitlines()[0]})") from None
     if not isinstance(raw, dict):
         raise ConfigError(f"--vehicle {path}: expected a mapping of vehicle parameters")
-    return VehicleParams.from_dict(raw)
+    try:
+        return VehicleParams.from_dict(raw)
+    except ConfigError as exc:
+        # one line naming the file; pydantic reports each bad field on a line of its own
+        raise ConfigError(f"--vehicle {path}: " + "; ".join(str(exc).splitlines())) from None
 
 
 def _checkpoint(path: Path, kind: str, vehicle_name: str):
@@ -101,6 +109,14 @@ def _checkpoint(path: Path, kind: str, vehicle_name: str):
     return load_checkpoint(path, expected_kind=kind, expected_vehicle=vehicle_name)
 
 
+def _model_settings(model: str | None, read):
+    """``read()`` (a checkpoint's run settings), its refusal naming the --model file."""
+    try:
+        return read()
+    except HdvmassError as exc:
+        raise type(exc)(f"--model {model}: {exc}") from None
+
+
 def _check_out(out: Path | None, suffixes: tuple[str, ...] = OUT_SUFFIXES,
                keep: Path | None = None) -> None:
     """A writable output file name; ``keep``: an input the output must not replace."""
@@ -110,6 +126,11 @@ def _check_out(out: Path | None, suffixes: tuple[str, ...] = OUT_SUFFIXES,
         raise ConfigError(f"--out {out}: unknown format {out.suffix!r}; expected one of {list(suffixes)}")
     if out.exists() and out.is_dir():
         raise ConfigError(f"--out {out}: is a directory; expected a file name")
+    if out.exists() and not (out.stat().st_mode & stat.S_IWUSR):
+        # the atomic rename would replace it all the same (it needs only the directory writable)
+        raise ConfigError(f"--out {out}: the existing file is read-only; expected a writable file or a new name")
+    if out.is_symlink() and not out.exists():
+        raise ConfigError(f"--out {out}: a link to {os.readlink(out)}, which does not exist; expected a file name")
     if not out.parent.exists():
         raise ConfigError(f"--out {out}: directory {out.parent} does not exist")
     if not out.parent.is_dir():
@@ -221,7 +242,7 @@ def estimate_file(log_path: str | os.PathLike[str], vehicle: str, method: str, m
     name = str(log_path)
     if method == "lstm":
         assert ckpt is not None
-        settings = batch.LearnedSettings.from_checkpoint(ckpt)
+        settings = _model_settings(model, lambda: batch.LearnedSettings.from_checkpoint(ckpt))
         from hdvmass.dataprep.derived import source_columns
 
         # a derived input (the slope of the speed) is computed from its logged source
@@ -236,7 +257,8 @@ def estimate_file(log_path: str | os.PathLike[str], vehicle: str, method: str, m
         if ckpt is None:
             trace = batch.rls_trace(log, veh, config)
         else:
-            settings = batch.SupervisorSettings.from_checkpoint(ckpt, average_s=average_s)
+            settings = _model_settings(model, lambda: batch.SupervisorSettings.from_checkpoint(ckpt,
+                                                                                            average_s=average_s))
             trace = batch.supervised_trace(log, veh, ckpt, settings, config)
     if out_path is not None:
         write_trace(out_path, trace.table())
@@ -268,24 +290,24 @@ def format_summary(summary: dict[str, Any]) -> str:
 
 def export_onnx_file(model: str | os.PathLike[str], out: str | os.PathLike[str] | None = None) -> Path:
     """Export a supervisor or estimator checkpoint's step function as ONNX (default: MODEL with .onnx)."""
-    import torch
-
-    from hdvmass.learning.checkpoint import checkpoint_from_dict
+    from hdvmass.learning.checkpoint import checkpoint_from_dict, read_checkpoint_dict
     from hdvmass.sensor.onnx_export import save_onnx_step
 
     path = Path(model)
+    if path.is_dir():
+        raise DataError(f"{path}: is a directory; expected a checkpoint file (.pt)")
     if not path.is_file():
         raise DataError(f"{path}: checkpoint file not found")
     out_path = Path(out) if out is not None else path.with_suffix(".onnx")
     _check_out(out_path, (".onnx",), keep=path)
-    try:
-        data = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as exc:  # noqa: BLE001
-        raise DataError(f"{path}: not a readable checkpoint ({type(exc).__name__})") from None
+    data = read_checkpoint_dict(path)
     kind = data.get("kind") if isinstance(data, dict) else None
     if kind not in ("supervisor", "estimator"):
         raise DataError(f"{path}: not an hdvmass supervisor or estimator checkpoint (kind = {kind!r})")
-    ckpt = checkpoint_from_dict(data, expected_kind=kind, expected_vehicle=str(data.get("vehicle")), source=str(path))
+    vehicle = data.get("vehicle")
+    if not isinstance(vehicle, str) or not vehicle:
+        raise DataError(f"{path}: vehicle = {vehicle!r}: expected the name of the vehicle it was trained for")
+    ckpt = checkpoint_from_dict(data, expected_kind=kind, expected_vehicle=vehicle, source=str(path))
     try:
         return save_onnx_step(ckpt, out_path)
     except OSError as exc:

@@ -53,6 +53,7 @@ __all__ = [
     "checkpoint_from_dict",
     "checkpoint_to_dict",
     "load_checkpoint",
+    "read_checkpoint_dict",
     "save_checkpoint",
 ]
 
@@ -281,6 +282,43 @@ def save_checkpoint(
     torch.save(data, target)
 
 
+# how a file torch.save wrote begins: a zip archive (the default since torch 1.6) or a bare pickle
+_TORCH_MAGIC = (b"PK\x03\x04", b"\x80")
+_STAGES = "expected a .pt file written by the train_supervisor or train_estimator stage"
+
+
+def _unreadable(source: str | os.PathLike[str] | IO[bytes], exc: Exception) -> str:
+    """Why torch.load failed, in the user's terms (torch's own advice, to load with weights_only=False,
+    is the one thing a checkpoint of unknown origin must not get)."""
+    head = b""
+    if isinstance(source, (str, os.PathLike)):
+        try:
+            with open(source, "rb") as f:
+                head = f.read(8)
+        except OSError as os_exc:
+            return f"could not read the checkpoint ({os_exc.strerror or type(os_exc).__name__})"
+        if not head.startswith(_TORCH_MAGIC):
+            return f"not a PyTorch checkpoint (the file begins {head!r}); {_STAGES}"
+    if isinstance(exc, pickle.UnpicklingError) and "weights only" in str(exc).lower():
+        # weights_only refuses any global it does not know: the file holds objects other than tensors and
+        # plain data, and hdvmass never runs code from a checkpoint
+        return "refused, the file holds more than tensors and plain data (loaded weights-only)"
+    return f"a damaged or truncated checkpoint ({type(exc).__name__}); {_STAGES}"
+
+
+def read_checkpoint_dict(source: str | os.PathLike[str] | IO[bytes]) -> Any:
+    """What the file holds, read weights-only; unchecked (:func:`checkpoint_from_dict` checks it)."""
+    label = os.fspath(source) if isinstance(source, (str, os.PathLike)) else "checkpoint"
+    if isinstance(source, (str, os.PathLike)) and os.path.isdir(source):
+        raise DataError(f"{label}: is a directory; expected a checkpoint file (.pt)")
+    try:
+        return torch.load(source, map_location="cpu", weights_only=True)
+    except FileNotFoundError:
+        raise DataError(f"{label}: checkpoint file not found") from None
+    except Exception as exc:  # noqa: BLE001 - torch raises many kinds on a truncated or foreign file
+        raise DataError(f"{label}: {_unreadable(source, exc)}") from None
+
+
 def load_checkpoint(
     source: str | os.PathLike[str] | IO[bytes],
     *,
@@ -294,17 +332,7 @@ def load_checkpoint(
     kind, vehicle or input names differ from the expected ones.
     """
     label = os.fspath(source) if isinstance(source, (str, os.PathLike)) else "checkpoint"
-    try:
-        data = torch.load(source, map_location="cpu", weights_only=True)
-    except FileNotFoundError:
-        raise DataError(f"{label}: checkpoint file not found") from None
-    except pickle.UnpicklingError as exc:
-        # weights_only refuses any global it does not know: the file holds
-        # objects other than tensors and plain data.
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise DataError(f"{label}: refused, the file holds more than tensors and plain data ({first})") from None
-    except Exception as exc:  # noqa: BLE001 - torch raises many kinds on a truncated or foreign file
-        raise DataError(f"{label}: not a readable torch checkpoint ({type(exc).__name__}: {exc})") from None
+    data = read_checkpoint_dict(source)
     return checkpoint_from_dict(
         data,
         expected_kind=expected_kind,

@@ -19,7 +19,8 @@ G_MPS2 = 9.80665  # standard gravity, ISO 80000-3
 
 
 class _Frozen(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid", arbitrary_types_allowed=True)
+    # a physical parameter is a finite number: .inf or .nan in a vehicle file is a typo, not a value
+    model_config = ConfigDict(frozen=True, extra="forbid", arbitrary_types_allowed=True, allow_inf_nan=False)
 
 
 class EngineParams(_Frozen):

@@ -23,6 +23,7 @@ network's rate is :mod:`hdvmass.dataprep.resample` (anti-aliased, zero phase).
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -42,7 +43,7 @@ from hdvmass.estimation.supervised import average_samples, supervised_estimate
 from hdvmass.learning.checkpoint import Checkpoint
 from hdvmass.physics.vehicle import VehicleParams
 from hdvmass.sensor.calibration import RelStdModel
-from hdvmass.sensor.config import RlsSensorConfig
+from hdvmass.sensor.config import RlsSensorConfig, derivative_window_samples
 from hdvmass.sensor.log_check import CheckedLog
 from hdvmass.sensor.plausibility import (SUPERVISED_MAX_REL_STD, implausible_mass_note, inside_network_range,
                                          vehicle_mass_plausible)
@@ -139,8 +140,10 @@ class RlsSelection:
 
 
 def _near(mask: np.ndarray, half: int) -> np.ndarray:
-    """True within ``half`` samples of a True of ``mask`` (T,)."""
-    return np.convolve(mask.astype(float), np.ones(2 * half + 1), mode="same") > 0
+    """True within ``half`` samples of a True of ``mask`` (T,), also where ``half`` exceeds the log."""
+    c = np.r_[0, np.cumsum(mask, dtype=np.int64)]
+    i = np.arange(mask.size)
+    return c[np.minimum(i + half + 1, mask.size)] - c[np.maximum(i - half, 0)] > 0
 
 
 def _interior_unfilled(log: CheckedLog, half: int) -> np.ndarray:
@@ -154,6 +157,11 @@ def _interior_unfilled(log: CheckedLog, half: int) -> np.ndarray:
 
 def rls_selection(log: CheckedLog, vehicle: VehicleParams, config: RlsSensorConfig) -> RlsSelection:
     rate = log.rate_hz
+    window = derivative_window_samples(config.regressors, rate)
+    if log.n_samples < window:
+        raise DataError(f"{log.name}: {log.n_samples} samples ({log.n_samples / rate:.2f} s at {rate:g} Hz) are "
+                        f"fewer than the {window}-sample ({window / rate:.2f} s) window that differentiates the "
+                        "speed (eq. 4.1): expected a longer log")
     reg = compute_regressors(log.wide(), vehicle, rate, config.regressors)
     h = config.half_window(rate)
     crit_cols = {c: log.signals[c] for c in ("speed_mps", "gear", "clutch_engaged", "brake_pct") if c in log.signals}
@@ -343,17 +351,28 @@ class SupervisorSettings:
         a = self.average_s
         if isinstance(a, bool) or not isinstance(a, (int, float)) or not math.isfinite(a) or a < 0:
             raise ConfigError(f"supervised RLS average_s = {a!r}: expected a number of seconds >= 0")
+        r = self.rate_hz
+        if isinstance(r, bool) or not isinstance(r, numbers.Real) or not math.isfinite(r) or r <= 0:
+            raise ConfigError(f"supervisor rate_hz = {r!r}: expected a sample rate > 0 Hz")
+        th = self.threshold
+        if isinstance(th, bool) or not isinstance(th, numbers.Real) or not math.isfinite(th):
+            raise ConfigError(f"supervisor threshold = {th!r}: expected a finite number (a probability)")
 
     @classmethod
     def from_checkpoint(cls, ckpt: Checkpoint, sequence_s: float = 120.0,
                         average_s: float | None = None) -> SupervisorSettings:
         """Rate and threshold from the checkpoint; ``average_s`` None: the one stored with it by the stage
         (``extra.average_reliable_s``; 0 for a checkpoint without it)."""
-        try:
-            rate_hz, threshold = float(ckpt.extra["rate_hz"]), float(ckpt.extra["threshold"])
-        except (KeyError, TypeError, ValueError):
+        if "rate_hz" not in ckpt.extra or "threshold" not in ckpt.extra:
             raise DataError("supervisor checkpoint: extra.rate_hz and extra.threshold are required (written by "
-                            f"the train_supervisor stage); it has {sorted(ckpt.extra)}") from None
+                            f"the train_supervisor stage); it has {sorted(ckpt.extra)}")
+        rate_hz, threshold = ckpt.extra["rate_hz"], ckpt.extra["threshold"]
+        try:
+            # numbers as the stage writes them: a string or NaN here is a damaged file
+            settings = cls(rate_hz, threshold, sequence_s)
+        except ConfigError as exc:
+            raise DataError(f"supervisor checkpoint: {exc} (its extra.rate_hz / extra.threshold)") from None
+        rate_hz, threshold = float(settings.rate_hz), float(settings.threshold)
         if average_s is None:
             stored = ckpt.extra.get("average_reliable_s", 0.0)
             if isinstance(stored, bool) or not isinstance(stored, (int, float)) or not math.isfinite(stored) \
@@ -521,9 +540,14 @@ class LearnedSettings:
     def __post_init__(self) -> None:
         if self.window_start not in WINDOW_STARTS:
             raise ConfigError(f"window_start = {self.window_start!r}: expected one of {list(WINDOW_STARTS)}")
-        if self.n_steps < 2 or not self.rate_hz > 0 or not self.rel_std >= 0 or self.max_windows < 1:
-            raise ConfigError(f"LearnedSettings {self}: expected n_steps >= 2, rate_hz > 0, rel_std >= 0, "
-                              "max_windows >= 1")
+        bad = {k: v for k, v in (("n_steps", self.n_steps), ("max_windows", self.max_windows))
+               if isinstance(v, bool) or not isinstance(v, numbers.Integral) or v < (2 if k == "n_steps" else 1)}
+        bad.update({k: v for k, v in (("rate_hz", self.rate_hz), ("rel_std", self.rel_std))
+                    if isinstance(v, bool) or not isinstance(v, numbers.Real) or not math.isfinite(v)
+                    or v < 0 or (k == "rate_hz" and v == 0)})
+        if bad:
+            raise ConfigError(f"learned estimator settings {bad}: expected n_steps >= 2 and max_windows >= 1 "
+                              "(whole numbers), rate_hz > 0, rel_std >= 0 (finite)")
 
     @property
     def quiet_samples(self) -> int:
@@ -533,12 +557,16 @@ class LearnedSettings:
     def from_checkpoint(cls, ckpt: Checkpoint, **overrides: Any) -> LearnedSettings:
         metrics = ckpt.extra.get("metrics", {}) if isinstance(ckpt.extra, dict) else {}
         spec = ckpt.extra.get("spec", {}) if isinstance(ckpt.extra, dict) else {}
-        try:
-            n_steps = int(metrics["n_steps"])
-            rate = float(metrics.get("rate_hz", spec.get("rate_hz")))
-        except (KeyError, TypeError, ValueError):
+        n_steps, rate = metrics.get("n_steps"), metrics.get("rate_hz", spec.get("rate_hz"))
+        if n_steps is None or rate is None:
             raise DataError("estimator checkpoint: extra.metrics.n_steps and rate_hz are required (written by "
-                            "the train_estimator stage)") from None
+                            "the train_estimator stage)")
+        if isinstance(n_steps, float) and n_steps.is_integer():
+            n_steps = int(n_steps)
+        if isinstance(n_steps, bool) or not isinstance(n_steps, int) or n_steps < 2 \
+                or isinstance(rate, bool) or not isinstance(rate, (int, float)) or not math.isfinite(rate) or rate <= 0:
+            raise DataError(f"estimator checkpoint: extra.metrics.n_steps = {n_steps!r}, rate_hz = {rate!r}: "
+                            "expected a whole number of steps >= 2 and a sample rate > 0 Hz")
         mape = metrics.get("val_mape_pct")
         rel = math.sqrt(math.pi / 2.0) * float(mape) / 100.0 if mape is not None else 0.05
         if "pedal_pct" not in ckpt.feature_names:

@@ -4,8 +4,9 @@ Pure: takes a DataFrame (read by :mod:`hdvmass.io.estimate`) and the vehicle.
 Every refusal is a :class:`~hdvmass.errors.DataError` naming the column, the
 row (0-based position in the table as read) and what was expected:
 
-* empty table, missing required column, non-numeric values, several runs
-  (``scenario_id``) in one log;
+* empty table, a header of several levels or with a used column twice,
+  missing required column (naming the columns found), non-numeric values
+  or dates, several runs (``scenario_id``) in one log;
 * time stamps: NaN, going back, repeated (``hdvmass.dataprep.validate``),
   gaps longer than 1.5 sample periods, or a rate outside 1..1000 Hz;
 * NaN/inf runs longer than ``max_gap_s`` (default 0.2 s) in a used column;
@@ -14,16 +15,22 @@ row (0-based position in the table as read) and what was expected:
   does not match wheel speed through the gear ratios (rad/s logged as rpm,
   or another vehicle), torque above 1.5 x its peak, a gear it does not
   have, |acceleration| > 15 m/s^2, |grade| > 0.35 rad (% or degrees logged
-  as rad), pedals outside 0..100 %, a clutch flag other than 0/1, an
+  as rad), pedals outside 0..100 % (or an accelerator that never passes 1 %
+  while the engine pulls: a fraction 0..1), a clutch flag other than 0/1, an
   elevation outside -500..6000 m;
 * channels that contradict each other: an engine torque far below what the
   vehicle's full-load curve gives with the accelerator more than half down
   (a dead channel, or kN m / percent logged as N m), and an accelerometer
-  that disagrees with the slope of the speed by more than 2x when the grade
-  is logged (time stamps in another unit);
+  that disagrees with the slope of the speed by more than 2x (3x when the
+  grade is not logged): time stamps in another unit, or the accelerometer
+  in g;
+* a speed, engine speed, torque or accelerometer that holds one value over
+  the whole log (stuck or dead; a speed of 0 throughout: a parked vehicle);
+* a dropout to 0 longer than ``max_gap_s`` (:data:`DROPOUT_LIMITS`);
 * true/false in a number column other than the clutch flag.
 
-Masking (documented, not silent): NaN runs up to ``max_gap_s`` are filled
+Masking (documented, not silent): NaN runs up to ``max_gap_s``, and dropouts
+to 0 as short, are filled
 (linear in time for continuous signals, the previous value for gear and
 clutch) and flagged in ``masked``; the estimators never use a masked sample
 nor any sample whose derivative window touches one, and the count is
@@ -42,7 +49,7 @@ from hdvmass.dataprep.validate import validate_log
 from hdvmass.errors import DataError
 from hdvmass.physics.vehicle import G_MPS2, VehicleParams
 
-__all__ = ["CheckedLog", "OPTIONAL", "check_log"]
+__all__ = ["CheckedLog", "OPTIONAL", "check_log", "sample_rate_hz"]
 
 # columns an estimator uses when present (DESIGN section 4)
 OPTIONAL = ("clutch_engaged", "brake_pct", "grade_rad", "accel_mps2", "wind_mps", "pedal_pct", "elevation_m")
@@ -70,6 +77,9 @@ class CheckedLog:
 
 def _numeric(df: pd.DataFrame, col: str, name: str) -> np.ndarray:
     s = df[col]
+    if s.dtype.kind in "mM" or isinstance(s.dtype, pd.DatetimeTZDtype):
+        raise DataError(f"{name}: column '{col}' holds {'durations' if s.dtype.kind == 'm' else 'dates and times'} "
+                        f"({s.dtype}): expected plain numbers ({'seconds from the start' if col == 't_s' else 'SI units'})")
     if s.dtype == bool:
         if col not in FLAGS:
             raise DataError(f"{name}: column '{col}' holds true/false values: expected numbers "
@@ -121,11 +131,75 @@ def _fill_gaps(x: np.ndarray, col: str, t: np.ndarray, max_gap: int, name: str,
     return filled, bad
 
 
+def sample_rate_hz(t_s: np.ndarray) -> float:
+    """The log's sample rate from its time stamps (T,), a round number when the clock is one.
+
+    From the span of the regular steps, not one step: a float epoch clock (t ~ 1.7e9 s) rounds each stamp
+    to 2.4e-7 s, so one 0.1 s step reads 10.00001 Hz, where the span over many steps reads 10 Hz to 1e-7."""
+    dt = np.diff(t_s)
+    step = float(np.median(dt))
+    regular = np.abs(dt - step) < 0.25 * step
+    rate = float(regular.sum() / dt[regular].sum()) if step > 0 and regular.any() else 1.0 / step
+    for digits in range(4):
+        nice = round(rate, digits)
+        if nice > 0 and abs(nice - rate) <= 2e-6 * rate:
+            return float(nice)
+    return float(np.round(rate, 6))
+
+
+# A channel that falls to exactly 0 and comes back, each way by more than the vehicle can change in one
+# sample, lost its value on the bus (a dropout): (rate limit per second, least jump per sample). A truck
+# brakes at under 1 g, so 20 m/s^2 is twice the hardest stop. The least jump rules at 10 Hz and above: in
+# one 100 Hz sample the simulator's logs (sensor noise and shifts included; truck_test, supervisor_multi,
+# estimator_R4, bus_test) step at most 0.43 m/s and 243 rpm, the bus's 20 Hz ones 119 rpm.
+DROPOUT_LIMITS = {"speed_mps": (20.0, 2.0), "engine_speed_rpm": (5000.0, 400.0)}
+
+
+def _dropouts_as_gaps(x: np.ndarray, col: str, t: np.ndarray, rate: float, max_gap: int, name: str) -> np.ndarray:
+    """``x`` with its dropouts to 0 as NaN, to be masked as gaps; one longer than ``max_gap`` rows is refused."""
+    if col not in DROPOUT_LIMITS:
+        return x
+    zero = x == 0.0
+    if not zero.any():
+        return x
+    per_s, least = DROPOUT_LIMITS[col]
+    jump = max(per_s / rate, least)
+    edges = np.diff(np.r_[0, zero.astype(np.int8), 0])
+    out = x
+    for start, end in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)):
+        if start == 0 or end == x.size or not (abs(x[start - 1]) > jump and abs(x[end]) > jump):
+            continue
+        if end - start > max_gap:
+            raise DataError(f"{name}: column '{col}' drops from {x[start - 1]:.6g} to 0 for {end - start} rows from "
+                            f"row {start} (t = {t[start]:g} s) and back to {x[end]:.6g}: a dropout; dropouts up "
+                            f"to {max_gap} rows are masked, longer ones refused")
+        out = out.copy() if out is x else out
+        out[start:end] = np.nan
+    return out
+
+
+STUCK_MIN_S = 10.0  # over this long a live channel of these never holds one value to the last bit
+STUCK_CHANNELS = ("speed_mps", "engine_speed_rpm", "engine_torque_nm", "accel_mps2")
+
+
+def _not_stuck(sig: dict[str, np.ndarray], rate: float, name: str) -> None:
+    """Refuses a channel that holds one value over the whole log: dead or stuck, it carries no excitation."""
+    for col in STUCK_CHANNELS:
+        x = sig.get(col)
+        if x is None or x.size < STUCK_MIN_S * rate or np.ptp(x) > 0:
+            continue
+        if col == "speed_mps" and x[0] == 0.0:
+            raise DataError(f"{name}: column 'speed_mps' is 0 in all {x.size} rows: the vehicle never moves, "
+                            "so there is no mass to estimate; expected a log of driving")
+        raise DataError(f"{name}: column '{col}' is {float(x[0]):.10g} in all {x.size} rows: a stuck or dead "
+                        "channel; expected a live signal")
+
+
 def _plausible(sig: dict[str, np.ndarray], vehicle: VehicleParams, name: str) -> None:
     def refuse(col: str, mask: np.ndarray, expected: str) -> None:
         if mask.any():
             row = int(np.argmax(mask))
-            raise DataError(f"{name}: column '{col}' = {sig[col][row]:g} at row {row} ({int(mask.sum())} rows "
+            raise DataError(f"{name}: column '{col}' = {float(sig[col][row]):.10g} at row {row} ({int(mask.sum())} rows "
                             f"like it): {expected}")
 
     top_mps = vehicle.body.top_speed_kph / 3.6
@@ -175,6 +249,15 @@ def _plausible(sig: dict[str, np.ndarray], vehicle: VehicleParams, name: str) ->
     for col in ("pedal_pct", "brake_pct"):
         if col in sig:
             refuse(col, (sig[col] < -1.0) | (sig[col] > 101.0), "expected 0..100 %")
+    if "pedal_pct" in sig and "engine_torque_nm" in sig and sig["pedal_pct"].size >= 200:
+        # a pedal that never passes 1 % while the engine pulls hard is a fraction 0..1 (under cruise control
+        # the pedal reads exactly 0, which this leaves alone)
+        pedal, tq_max = sig["pedal_pct"], float(np.max(sig["engine_torque_nm"]))
+        peak = vehicle.engine.peak_torque_nm
+        if 0.0 < pedal.max() <= 1.0 and np.any((pedal > 0.0) & (pedal < 1.0)) and tq_max > 0.3 * peak:
+            raise DataError(f"{name}: column 'pedal_pct' is at most {float(pedal.max()):.4g} while "
+                            f"'engine_torque_nm' reaches {tq_max:.0f} N m ({100 * tq_max / peak:.0f} % of the peak "
+                            f"torque of vehicle '{vehicle.name}'): a fraction 0..1? expected 0..100 %")
     if "clutch_engaged" in sig:
         c = sig["clutch_engaged"]
         refuse("clutch_engaged", (c != 0.0) & (c != 1.0), "expected 0/1 or false/true")
@@ -191,6 +274,7 @@ def _plausible(sig: dict[str, np.ndarray], vehicle: VehicleParams, name: str) ->
 TORQUE_SHARE_MIN = 0.25
 # accelerometer / slope of the speed: outside this band the time stamps (or the accelerometer) are not SI
 ACCEL_RATIO_BAND = (0.5, 2.0)
+ACCEL_RATIO_BAND_NO_GRADE = (1.0 / 3.0, 3.0)
 ACCEL_SPREAD_MIN_MPS2 = 0.1  # below this std of the (smoothed) accelerometer the comparison is noise
 ACCEL_CORRELATION_MIN = 0.5  # below this correlation of the two, neither says anything about the other
 
@@ -225,36 +309,54 @@ def _torque_matches_pedal(sig: dict[str, np.ndarray], vehicle: VehicleParams, na
 
 
 def _accel_matches_speed(sig: dict[str, np.ndarray], t: np.ndarray, name: str) -> None:
-    """The accelerometer less gravity follows the slope of the speed; a scaled clock breaks that."""
-    if not all(c in sig for c in ("accel_mps2", "speed_mps", "grade_rad")):
+    """The accelerometer reads the slope of the speed plus g sin(grade); a scaled clock or another unit
+    breaks that."""
+    if not all(c in sig for c in ("accel_mps2", "speed_mps")):
         return
+    graded = "grade_rad" in sig
     n = t.size
     k = max(1, int(round(0.5 * (n - 1) / max(t[-1] - t[0], 1e-12))))  # +-0.5 s at the logged rate
     if n < 2 * k + 20:
         return
     v = sig["speed_mps"]
-    dv = (v[2 * k:] - v[: -2 * k]) / (t[2 * k:] - t[: -2 * k])
-    a = sig["accel_mps2"] - G_MPS2 * np.sin(sig["grade_rad"])
-    # the same +-k samples' mean, so both are smoothed alike
-    c = np.r_[0.0, np.cumsum(a)]
-    a_mean = (c[2 * k + 1:] - c[: -2 * k - 1]) / (2 * k + 1)
     moving = v[k: n - k] > 2.0
-    # centred (an accelerometer bias shifts a, not its variation); the accelerometer regressed on the
-    # speed's slope, the quieter of the two, so its noise does not shrink the ratio
-    x, y = dv[moving] - dv[moving].mean(), a_mean[moving] - a_mean[moving].mean()
-    if moving.sum() < 20 or np.std(y) < ACCEL_SPREAD_MIN_MPS2:
+    if moving.sum() < 20:
+        return  # too little driving to judge
+    dv = (v[2 * k:] - v[: -2 * k]) / (t[2 * k:] - t[: -2 * k])
+
+    def smoothed(a: np.ndarray) -> np.ndarray:
+        # the same +-k samples' mean as the slope, so both are smoothed alike; centred over the moving
+        # rows (an accelerometer bias shifts a, not its variation)
+        c = np.r_[0.0, np.cumsum(a)]
+        m = ((c[2 * k + 1:] - c[: -2 * k - 1]) / (2 * k + 1))[moving]
+        return m - m.mean()
+
+    x = dv[moving] - dv[moving].mean()
+    y = smoothed(sig["accel_mps2"])
+    # either one varying is enough: an accelerometer logged in g varies ten times less than the speed's slope
+    if max(np.std(x), np.std(y)) < ACCEL_SPREAD_MIN_MPS2:
         return  # too little acceleration to judge
-    xx = float(np.dot(x, x))
-    if xx > 0 and abs(np.dot(x, y)) < ACCEL_CORRELATION_MIN * np.sqrt(xx * np.dot(y, y)):
+    # the accelerometer regressed on the speed's slope (the quieter of the two, so its noise does not shrink
+    # the gain) and, when logged, on g sin(grade): a = gain dv/dt + gain_g g sin(grade); a log in g has both
+    # gains near 0.1, which subtracting g sin(grade) at gain 1 would hide behind the grade's variation
+    cols = [x, smoothed(G_MPS2 * np.sin(sig["grade_rad"]))] if graded else [x]
+    design = np.stack(cols, axis=1)
+    coef = np.linalg.lstsq(design, y, rcond=None)[0]
+    yy = float(np.dot(y, y))
+    explained = 1.0 - float(np.sum((y - design @ coef) ** 2)) / yy if yy > 0 else 0.0
+    if float(np.dot(x, x)) > 0 and yy > 0 and explained < ACCEL_CORRELATION_MIN ** 2:
         return  # the two hardly move together (a quantised speed over too few samples): no verdict
-    gain = float(np.dot(y, x) / xx) if xx > 0 else float("inf")
-    lo, hi = ACCEL_RATIO_BAND
+    gain = float(coef[0]) if float(np.dot(x, x)) > 0 else float("inf")
+    # without the grade the accelerometer also reads g sin(grade) unmodelled: a wider band
+    lo, hi = ACCEL_RATIO_BAND if graded else ACCEL_RATIO_BAND_NO_GRADE
     if not lo <= gain <= hi:
         ratio = 1.0 / gain if gain != 0 else float("inf")  # 0 when the speed does not change
+        hint = " (the accelerometer in g?)" if 7.0 <= ratio <= 13.0 else ""
         raise DataError(
-            f"{name}: the slope of 'speed_mps' over 't_s' is {ratio:.3g} x 'accel_mps2' less gravity "
-            f"(over {int(moving.sum())} moving rows): expected about 1 ({lo:g}..{hi:g}); is 't_s' in seconds, "
-            "'accel_mps2' in m/s^2, and is 'speed_mps' live (not stuck)?")
+            f"{name}: the slope of 'speed_mps' over 't_s' is {ratio:.3g} x 'accel_mps2'"
+            f"{' less gravity' if graded else ''} (over {int(moving.sum())} moving rows): expected about 1 "
+            f"({lo:.3g}..{hi:.3g}){hint}; is 't_s' in seconds, 'accel_mps2' in m/s^2, and is 'speed_mps' live "
+            "(not stuck)?")
 
 
 def check_log(df: pd.DataFrame, vehicle: VehicleParams, required: Sequence[str], name: str = "log",
@@ -262,11 +364,25 @@ def check_log(df: pd.DataFrame, vehicle: VehicleParams, required: Sequence[str],
     """Check one run's table and return its signals; raises DataError naming column and row."""
     if not isinstance(df, pd.DataFrame) or len(df) == 0 or len(df.columns) == 0:
         raise DataError(f"{name}: the log is empty (no rows)")
+    if isinstance(df.columns, pd.MultiIndex):
+        raise DataError(f"{name}: the header has {df.columns.nlevels} levels (first column {df.columns[0]!r}): "
+                        "expected one header row of column names")
     needed = list(dict.fromkeys(["t_s", *required]))
+    used = [*needed, *optional]
+    twice = sorted({str(c) for c in df.columns[df.columns.duplicated()] if c in used})
+    if twice:
+        raise DataError(f"{name}: column(s) {twice} appear more than once in the header: expected each once")
     missing = [c for c in needed if c not in df.columns]
     if missing:
+        # a name that differs only in case or spaces is the usual cause: say which was found
+        found = {str(c).strip().lower(): str(c) for c in df.columns}
+        near = {c: found[c.lower()] for c in missing if c.lower() in found}
+        hint = (f"; found {', '.join(repr(v) for v in near.values())} (names are exact: no spaces, lower case)"
+                if near else "")
+        shown = [str(c) for c in df.columns[:12]]
         raise DataError(f"{name}: missing column(s) {missing}; this estimator needs {needed} "
-                        f"(DESIGN section 4 names and units)")
+                        f"(DESIGN section 4 names and units); the log has {shown}"
+                        f"{' ...' if len(df.columns) > 12 else ''}{hint}")
     if "scenario_id" in df.columns:
         runs = pd.unique(df["scenario_id"])
         if len(runs) > 1:
@@ -278,9 +394,7 @@ def check_log(df: pd.DataFrame, vehicle: VehicleParams, required: Sequence[str],
     if t.size < 2:
         raise DataError(f"{name}: {t.size} row: expected a log of many samples")
     dt = np.diff(t)
-    rate = 1.0 / float(np.median(dt))
-    # a nice number when the clock is a nice number (100.00000001 Hz -> 100 Hz)
-    rate = float(np.round(rate, 6))
+    rate = sample_rate_hz(t)
     if not RATE_MIN_HZ <= rate <= RATE_MAX_HZ:
         raise DataError(f"{name}: column 't_s' gives a sample rate of {rate:g} Hz: expected "
                         f"{RATE_MIN_HZ:g}..{RATE_MAX_HZ:g} Hz (time in seconds?)")
@@ -290,18 +404,20 @@ def check_log(df: pd.DataFrame, vehicle: VehicleParams, required: Sequence[str],
         row = int(np.argmax(irregular)) + 1
         raise DataError(f"{name}: column 't_s' steps {dt[row - 1]:.4g} s at row {row}: expected a regular "
                         f"{1.0 / rate:g} s clock")
-    max_gap = max(0, int(np.floor(max_gap_s * rate + 1e-9)))
+    max_gap = max(0, int(np.floor(min(max_gap_s * rate, t.size) + 1e-9)))
     signals: dict[str, np.ndarray] = {}
     masked = np.zeros(t.size, dtype=bool)
     for col in list(dict.fromkeys([*required, *[c for c in optional if c in df.columns]])):
         if col == "t_s":
             continue
         x = _numeric(df, col, name)
+        x = _dropouts_as_gaps(x, col, t, rate, max_gap, name)
         x, bad = _fill_gaps(x, col, t, max_gap, name, discrete=col in DISCRETE)
         masked |= bad
         signals[col] = x
     _plausible(signals, vehicle, name)
     _accel_matches_speed(signals, t, name)
+    _not_stuck(signals, rate, name)
     if "gear" in signals:
         signals["gear"] = signals["gear"].astype(np.int64)
     return CheckedLog(signals=signals, t_s=t, rate_hz=rate, masked=masked, name=name)

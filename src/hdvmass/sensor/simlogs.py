@@ -19,7 +19,7 @@ from hdvmass.physics.vehicle import VehicleParams
 from hdvmass.scenarios import generate as gen
 from hdvmass.scenarios.catalogues import CycleTestSpec, SupervisorSpec, build_catalogue
 
-__all__ = ["ramp_logs", "random_pedal_logs", "random_ramp_logs", "wltc_logs"]
+__all__ = ["ramp_logs", "random_pedal_logs", "random_ramp_logs", "with_standstill", "wltc_logs"]
 
 
 def _run(cat, effects: Effects, seed: int, dt_s: float) -> list[tuple[pd.DataFrame, dict]]:
@@ -121,3 +121,25 @@ def random_ramp_logs(vehicle: VehicleParams, mass_range_kg: tuple[float, float],
         vehicle.check_mass(float(m), f"random_ramp_logs: log {i} mass_kg")
     cat = dataclasses.replace(cat, scenarios=sc, duration_s=np.full(n_logs, float(duration_s)))
     return _run(cat, effects or Effects(), seed + 1, dt_s)
+
+
+def with_standstill(df: pd.DataFrame, start_s: float, end_s: float, margin_s: float = 1.0) -> pd.DataFrame:
+    """``df`` with the vehicle standing from ``start_s`` to ``end_s``: the gear in neutral ``margin_s`` either
+    side, the speed ramped linearly to 0 over the half of the margin next to the stop and back to the log's
+    after it. An edited log, not a simulated stop: the ramps lie half a margin inside the neutral stretch, so
+    no derivative window of a sample in gear spans them (with the default margin, while the window is under
+    1 s), and they have no one-sample jump, which would read as a signal dropout."""
+    out = df.copy()
+    t = out["t_s"].to_numpy()
+    out.loc[(t >= start_s - margin_s) & (t < end_s + margin_s), "gear"] = 0
+    v = out["speed_mps"].to_numpy(dtype=float).copy()
+    ramp_s = 0.5 * margin_s
+    before = np.interp(start_s - ramp_s, t, v)
+    after = np.interp(end_s + ramp_s, t, v)
+    down = (t >= start_s - ramp_s) & (t < start_s)
+    up = (t >= end_s) & (t < end_s + ramp_s)
+    v[down] = before * (start_s - t[down]) / ramp_s
+    v[(t >= start_s) & (t < end_s)] = 0.0
+    v[up] = after * (t[up] - end_s) / ramp_s
+    out["speed_mps"] = v
+    return out
