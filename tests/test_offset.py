@@ -200,7 +200,8 @@ def test_reported_offset_is_the_last_used_samples_after_a_final_standstill(truck
     n = int(round(150.0 / dt))
     stop = pd.DataFrame({c: np.repeat(df[c].iloc[-1:].to_numpy(), n) for c in df.columns})
     stop["t_s"] = df["t_s"].iloc[-1] + dt * np.arange(1, n + 1)
-    stop["speed_mps"] = 0.0
+    # braked to 0 over the first second (a jump to 0 would read as a signal dropout), then parked
+    stop["speed_mps"] = df["speed_mps"].iloc[-1] * np.clip(1.0 - dt * np.arange(1, n + 1), 0.0, None)
     stop["accel_mps2"] = 0.0
     stop["engine_torque_nm"] = 0.0
     stop["engine_speed_rpm"] = truck.engine.idle_speed_rpm

@@ -117,6 +117,98 @@ def test_stream_masks_nan_and_refuses_missing_keys(truck, log_9t):
         RlsStream(truck, log.rate_hz, cfg).update({"speed_mps": 20.0, "engine_torque_nm": 100.0, "gear": 8})
 
 
+@pytest.mark.parametrize("col", ["engine_speed_rpm", "speed_mps"])
+@pytest.mark.parametrize("update", ["window", "pooled"])
+def test_a_dropout_to_zero_is_a_gap_in_stream_and_batch_alike(truck, log_9t, col, update):
+    df = log_9t[0].copy()
+    df.loc[5000:5002, col] = 0.0          # 0.03 s of the value lost on the bus
+    cfg = RlsSensorConfig(update=update)
+    log = check_log(df, truck, rls_required(cfg))
+    assert log.masked.sum() == 3          # the batch call masks it as a gap...
+    batch = rls_trace(log, truck, cfg)
+    out = run_stream(RlsStream(truck, log.rate_hz, cfg), df)   # ...and the stream, fed the raw zeros, too
+    _assert_stream_equals(out, batch)
+    clean = rls_trace(check_log(log_9t[0], truck, rls_required(cfg)), truck, cfg)
+    assert abs(batch.mass_kg[-1] - clean.mass_kg[-1]) < 0.005 * clean.mass_kg[-1]
+
+
+def _assert_stream_equals(out: np.ndarray, batch) -> None:
+    np.testing.assert_allclose(out[:, 0], batch.mass_kg, rtol=1e-9)
+    # the pooled fit's std while its sums are nearly singular (~1e9 kg) is a difference of large sums
+    np.testing.assert_allclose(out[:, 1], batch.mass_std_kg, rtol=1e-6)
+    np.testing.assert_array_equal(out[:, 2].astype(bool), batch.reliable)
+
+
+@pytest.mark.parametrize("col,value", [("speed_mps", 1e10), ("speed_mps", 60.0), ("engine_torque_nm", 1e38),
+                                       ("engine_speed_rpm", -50.0), ("gear", 99.0), ("gear", 7.5),
+                                       ("clutch_engaged", 0.5), ("grade_rad", 0.5), ("brake_pct", None)])
+def test_a_sample_outside_the_vehicle_s_range_is_a_gap(truck, log_9t, col, value):
+    """One sample the vehicle cannot produce (the ranges check_log refuses a log for) is what a NaN is: the
+    previous value stands in and the sample is not used; the estimate neither jumps nor turns NaN."""
+    from hdvmass.sensor.log_check import sample_bounds
+
+    cfg = RlsSensorConfig(update="pooled")
+    log = check_log(log_9t[0], truck, rls_required(cfg))
+    rows = _rows(log)
+    bad, gap = [dict(r) for r in rows], [dict(r) for r in rows]
+    bad[4000][col], gap[4000][col] = value, float("nan")
+    got = run_stream(RlsStream(truck, log.rate_hz, cfg), bad)
+    np.testing.assert_array_equal(got, run_stream(RlsStream(truck, log.rate_hz, cfg), gap))
+    assert np.isfinite(got).all()
+    lo, hi = sample_bounds(truck)[col]
+    if value is not None and not lo <= value <= hi:
+        # the batch call refuses a log with that value, naming it
+        frame = log_9t[0].copy()
+        frame.loc[4000, col] = value
+        with pytest.raises(DataError, match=f"column '{col}'"):
+            check_log(frame, truck, rls_required(cfg))
+
+
+def test_streams_refuse_a_model_for_another_vehicle_kind_or_rate(truck, log_9t, mass_weighted_supervisor):
+    other = truck.model_copy(update={"name": "other_truck"})
+    est = _estimator_ckpt(FEATURES, n_steps=40, rate_hz=10.0)
+    settings = LearnedSettings(n_steps=40, rate_hz=10.0, rel_std=0.03)
+    sup_settings = SupervisorSettings(10.0, 0.5)
+    with pytest.raises(ConfigError, match="trained for vehicle 'truck', not 'other_truck'"):
+        LearnedStream(other, est, settings)
+    log = check_log(log_9t[0].iloc[::10].reset_index(drop=True), other, source_columns(FEATURES) + ["gear"])
+    with pytest.raises(ConfigError, match="trained for vehicle 'truck', not 'other_truck'"):
+        learned_trace(log, other, est, settings)
+    with pytest.raises(ConfigError, match="trained for vehicle 'truck', not 'other_truck'"):
+        SupervisedRlsStream(other, 100.0, mass_weighted_supervisor, sup_settings)
+    with pytest.raises(ConfigError, match="expected a supervisor checkpoint, got 'estimator'"):
+        SupervisedRlsStream(truck, 100.0, est, sup_settings)
+    with pytest.raises(ConfigError, match="expected an estimator checkpoint, got 'supervisor'"):
+        LearnedStream(truck, mass_weighted_supervisor, settings)
+    with pytest.raises(ConfigError, match=r"rate_hz = 25.0, but the network runs at 10 Hz"):
+        LearnedStream(truck, est, settings, rate_hz=25.0)
+    LearnedStream(truck, est, settings, rate_hz=10.0)
+    for rate in (float("nan"), "100", None, True):
+        with pytest.raises(ConfigError, match="rate_hz"):
+            RlsStream(truck, rate)
+        with pytest.raises(ConfigError, match="rate_hz"):
+            SupervisedRlsStream(truck, rate, mass_weighted_supervisor, sup_settings)
+    RlsStream(truck, np.float32(100.0))   # a NumPy number is a number
+    for bad in ({"start_mass_kg": float("nan")}, {"start_mass_kg": "9000"}, {"sequence_s": -1.0}):
+        with pytest.raises(ConfigError, match=next(iter(bad))):
+            SupervisorSettings(10.0, 0.5, **bad)
+    for bad in ({"hop_s": float("nan")}, {"onset_quiet_s": "1"}, {"n_steps": 1.5}):
+        with pytest.raises(ConfigError, match=next(iter(bad))):
+            LearnedSettings(**{"n_steps": 40, "rate_hz": 10.0, "rel_std": 0.03, **bad})
+
+
+def test_run_stream_takes_a_frame_and_refuses_other_rows(truck, log_9t):
+    cfg = RlsSensorConfig()
+    df = log_9t[0].iloc[:2000]
+    rows = df.to_dict(orient="records")
+    np.testing.assert_array_equal(run_stream(RlsStream(truck, 100.0, cfg), df),
+                                  run_stream(RlsStream(truck, 100.0, cfg), rows))
+    np.testing.assert_array_equal(run_stream(RlsStream(truck, 100.0, cfg), iter(rows)),
+                                  run_stream(RlsStream(truck, 100.0, cfg), rows))
+    with pytest.raises(DataError, match="sample 0 is a Pandas: expected a mapping"):
+        run_stream(RlsStream(truck, 100.0, cfg), list(df.itertuples(index=False)))
+
+
 @pytest.mark.parametrize("cell,layer_norm,n_layers", [("lstm", True, 2), ("gru", True, 2), ("lstm", False, 1)])
 def test_recurrent_step_equals_torch(cell, layer_norm, n_layers):
     torch.manual_seed(3)

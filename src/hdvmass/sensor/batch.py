@@ -357,6 +357,14 @@ class SupervisorSettings:
         th = self.threshold
         if isinstance(th, bool) or not isinstance(th, numbers.Real) or not math.isfinite(th):
             raise ConfigError(f"supervisor threshold = {th!r}: expected a finite number (a probability)")
+        q = self.sequence_s
+        if isinstance(q, bool) or not isinstance(q, numbers.Real) or not math.isfinite(q) or q <= 0:
+            raise ConfigError(f"supervisor sequence_s = {q!r}: expected a sequence length in seconds > 0")
+        m = self.start_mass_kg
+        if m is not None and (isinstance(m, bool) or not isinstance(m, numbers.Real) or not math.isfinite(m)
+                              or m <= 0):
+            raise ConfigError(f"supervised RLS start_mass_kg = {m!r}: expected a mass in kg > 0, or None "
+                              "(mid-way between the vehicle's unladen and maximum mass)")
 
     @classmethod
     def from_checkpoint(cls, ckpt: Checkpoint, sequence_s: float = 120.0,
@@ -429,6 +437,9 @@ def supervised_trace(log: CheckedLog, vehicle: VehicleParams, supervisor: Checkp
 
     if supervisor.kind != "supervisor" or supervisor.input_normaliser is None:
         raise ConfigError("supervised-rls: expected a supervisor checkpoint with its input normalisation")
+    if supervisor.vehicle != vehicle.name:
+        raise ConfigError(f"supervised-rls: the supervisor was trained for vehicle {supervisor.vehicle!r}, "
+                          f"not {vehicle.name!r}")
     _check_rate(log, settings.rate_hz, "supervisor")
     selection = rls_selection(log, vehicle, config)
     # the supervisor reads the mass of the RLS it was trained on: with the offset or slip correction on, the
@@ -542,12 +553,18 @@ class LearnedSettings:
             raise ConfigError(f"window_start = {self.window_start!r}: expected one of {list(WINDOW_STARTS)}")
         bad = {k: v for k, v in (("n_steps", self.n_steps), ("max_windows", self.max_windows))
                if isinstance(v, bool) or not isinstance(v, numbers.Integral) or v < (2 if k == "n_steps" else 1)}
-        bad.update({k: v for k, v in (("rate_hz", self.rate_hz), ("rel_std", self.rel_std))
+        bad.update({k: v for k, v in (("rate_hz", self.rate_hz), ("rel_std", self.rel_std),
+                                      ("hop_s", self.hop_s), ("onset_step_pct", self.onset_step_pct),
+                                      ("onset_quiet_s", self.onset_quiet_s))
                     if isinstance(v, bool) or not isinstance(v, numbers.Real) or not math.isfinite(v)
-                    or v < 0 or (k == "rate_hz" and v == 0)})
+                    or v < 0 or (k in ("rate_hz", "hop_s", "onset_step_pct") and v == 0)})
+        a = self.accel_min_mps2
+        if a is not None and (isinstance(a, bool) or not isinstance(a, numbers.Real) or not math.isfinite(a)):
+            bad["accel_min_mps2"] = a
         if bad:
             raise ConfigError(f"learned estimator settings {bad}: expected n_steps >= 2 and max_windows >= 1 "
-                              "(whole numbers), rate_hz > 0, rel_std >= 0 (finite)")
+                              "(whole numbers), rate_hz, hop_s and onset_step_pct > 0, rel_std and onset_quiet_s "
+                              ">= 0, accel_min_mps2 a number or None (all finite)")
 
     @property
     def quiet_samples(self) -> int:
@@ -644,12 +661,17 @@ def learned_windows(log: CheckedLog, vehicle: VehicleParams, estimator: Checkpoi
 
     if estimator.kind != "estimator" or estimator.label_normaliser is None:
         raise ConfigError("lstm: expected an estimator checkpoint with its label normalisation")
+    if estimator.vehicle != vehicle.name:
+        raise ConfigError(f"lstm: the estimator was trained for vehicle {estimator.vehicle!r}, not {vehicle.name!r}")
     features = list(estimator.feature_names)
     logged = source_columns(features)
     missing = [f for f in logged if f not in log.signals]
     if missing:
         raise DataError(f"{log.name}: missing column(s) {missing}; the network's inputs are "
                         f"{features} (derived ones from {logged})")
+    if settings.require_criteria and "gear" not in log.signals:
+        raise DataError(f"{log.name}: missing column 'gear': the network's windows are selected by the gear "
+                        "(LearnedSettings.require_criteria)")
     rate_m = settings.rate_hz
     _check_rate(log, rate_m, "network")
     x = np.stack([log.signals[f].astype(float) for f in logged], axis=0)
@@ -738,13 +760,16 @@ def learned_trace(log: CheckedLog, vehicle: VehicleParams, estimator: Checkpoint
         own = np.zeros(log.n_samples, dtype=bool)
         std = np.full(log.n_samples, prior_std)
     inside = inside_network_range(mass, lo, hi)
+    plausible = vehicle_mass_plausible(mass, vehicle)
     info = dict(w.info)
     if own[-1] and not inside[-1]:
         info["note"] = (f"{mass[-1]:.0f} kg is at the edge of the network's training range ({lo:.0f}..{hi:.0f} kg): "
                         "the mass may lie beyond it; not reliable (use the network of the next range, or the RLS)")
+    elif own[-1] and not plausible[-1]:
+        info["note"] = implausible_mass_note(float(mass[-1]), vehicle)
     elif not n_win or before[-1]:
         info["note"] = "no window of the network ran on this log: the estimate is the middle of its range"
-    return EstimateTrace("lstm", log.t_s, mass, std, own & inside, info=info)
+    return EstimateTrace("lstm", log.t_s, mass, std, own & inside & plausible, info=info)
 
 
 def learned_range_kg(estimator: Checkpoint) -> tuple[float, float]:

@@ -39,6 +39,7 @@ reported in the summary.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -49,7 +50,7 @@ from hdvmass.dataprep.validate import validate_log
 from hdvmass.errors import DataError
 from hdvmass.physics.vehicle import G_MPS2, VehicleParams
 
-__all__ = ["CheckedLog", "OPTIONAL", "check_log", "sample_rate_hz"]
+__all__ = ["CheckedLog", "OPTIONAL", "check_log", "dropout_jump", "sample_bounds", "sample_rate_hz"]
 
 # columns an estimator uses when present (DESIGN section 4)
 OPTIONAL = ("clutch_engaged", "brake_pct", "grade_rad", "accel_mps2", "wind_mps", "pedal_pct", "elevation_m")
@@ -162,20 +163,42 @@ def _dropouts_as_gaps(x: np.ndarray, col: str, t: np.ndarray, rate: float, max_g
     zero = x == 0.0
     if not zero.any():
         return x
-    per_s, least = DROPOUT_LIMITS[col]
-    jump = max(per_s / rate, least)
+    jump = dropout_jump(col, rate)
     edges = np.diff(np.r_[0, zero.astype(np.int8), 0])
     out = x
+    # as the streaming estimators judge it, sample by sample: a 0 reached by a fall of more than the jump
+    # (whether the value comes back or not), and the 0s after it
     for start, end in zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)):
-        if start == 0 or end == x.size or not (abs(x[start - 1]) > jump and abs(x[end]) > jump):
+        if start == 0 or not abs(x[start - 1]) > jump:
             continue
         if end - start > max_gap:
+            back = f"and back to {x[end]:.6g}" if end < x.size else "to the end of the log"
             raise DataError(f"{name}: column '{col}' drops from {x[start - 1]:.6g} to 0 for {end - start} rows from "
-                            f"row {start} (t = {t[start]:g} s) and back to {x[end]:.6g}: a dropout; dropouts up "
+                            f"row {start} (t = {t[start]:g} s) {back}: a dropout; dropouts up "
                             f"to {max_gap} rows are masked, longer ones refused")
         out = out.copy() if out is x else out
         out[start:end] = np.nan
     return out
+
+
+def sample_bounds(vehicle: VehicleParams) -> dict[str, tuple[float, float]]:
+    """The range each DESIGN section 4 channel of ``vehicle`` can take, in its unit: what :func:`check_log`
+    refuses a log for outside it, and what a streaming estimator takes as a gap (one sample cannot say whether
+    the unit or the value is wrong)."""
+    top_mps, peak = vehicle.body.top_speed_kph / 3.6, vehicle.engine.peak_torque_nm
+    return {"speed_mps": (-1.0, 1.5 * top_mps), "engine_torque_nm": (-1.5 * peak, 1.5 * peak),
+            "engine_speed_rpm": (-1.0, 1.5 * vehicle.engine.max_speed_rpm),
+            "gear": (0.0, float(vehicle.driveline.n_gears)), "clutch_engaged": (0.0, 1.0),
+            "brake_pct": (-1.0, 101.0), "pedal_pct": (-1.0, 101.0), "grade_rad": (-0.35, 0.35),
+            "accel_mps2": (-15.0, 15.0), "wind_mps": (-40.0, 40.0), "elevation_m": (-500.0, 6000.0)}
+
+
+def dropout_jump(col: str, rate_hz: float) -> float:
+    """The least fall to exactly 0 in one sample at ``rate_hz`` that makes ``col`` a dropout (inf: never)."""
+    if col not in DROPOUT_LIMITS:
+        return math.inf
+    per_s, least = DROPOUT_LIMITS[col]
+    return max(per_s / rate_hz, least)
 
 
 STUCK_MIN_S = 10.0  # over this long a live channel of these never holds one value to the last bit

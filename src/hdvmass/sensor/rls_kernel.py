@@ -72,6 +72,28 @@ from hdvmass.physics.vehicle import G_MPS2  # noqa: E402  (the regressors' gravi
 
 
 @njit(cache=True)
+def guard_sample(sample: np.ndarray, last: np.ndarray, lo: np.ndarray, hi: np.ndarray, drop: np.ndarray) -> None:
+    """Flags ``sample`` (N_RAW,) unusable (``sample[R_BAD]`` = 1) where a channel is NaN/inf, outside
+    [lo, hi] (the vehicle's physical bounds, :func:`hdvmass.sensor.log_check.sample_bounds`), a gear or
+    clutch flag that is not whole, or a speed / engine speed at exactly 0 that fell there by more than
+    ``drop`` (speed, omega) from the last good value (a dropout, which lasts while the value stays 0):
+    the last good value stands in for each bad channel. ``last`` becomes the sample as used."""
+    bad = False
+    for i in range(R_BAD):
+        x = sample[i]
+        ok = lo[i] <= x <= hi[i]   # False for NaN
+        if ok and (i == R_GEAR or i == R_CLUTCH) and x != math.floor(x):
+            ok = False
+        if ok and x == 0.0 and (i == R_SPEED or i == R_OMEGA):
+            ok = abs(last[i]) <= (drop[0] if i == R_SPEED else drop[1])
+        if not ok:
+            sample[i] = last[i]
+            bad = True
+    sample[R_BAD] = 1.0 if bad else 0.0
+    last[:] = sample
+
+
+@njit(cache=True)
 def _neumaier(s: float, c: float, x: float) -> tuple[float, float]:
     # the same compensated sum as rls._neumaier_add, one channel
     t = s + x

@@ -12,9 +12,17 @@ One interface (:class:`StreamingEstimator`) for
 * :class:`LearnedStream`: a seq-to-one LSTM/GRU estimator.
 
 A sample is a mapping from DESIGN section 4 names to numbers (a dict, a
-pandas row). Missing required keys are refused; a NaN in a used channel
-marks the sample (and every derivative window around it) as not usable, the
-previous value standing in for it.
+pandas row). Missing required keys and values that are not numbers are
+refused. A gap in a used channel marks the sample (and every derivative
+window around it) as not usable, the previous good value standing in for
+it: a NaN or inf, a value outside the vehicle's physical range
+(:func:`hdvmass.sensor.log_check.sample_bounds`, the ranges the batch
+call's log check refuses a whole log for; a single sample cannot tell a
+wrong unit from a wrong value), a gear or clutch flag that is not whole,
+and a dropout of the speed or engine speed to exactly 0
+(:func:`hdvmass.sensor.log_check.dropout_jump`; the batch call masks the
+same samples). The samples come at the rate the stream was built for: a
+pause in the logging is a run of NaN samples, or a :meth:`reset`.
 
 Delay: after sample k the RLS has used the data up to k - h, h being half
 the derivative window (0.25 s at 100 Hz); see :mod:`hdvmass.sensor.batch`.
@@ -46,12 +54,14 @@ rate, :class:`LearnedStream` reproduces the batch path's windows exactly.
 from __future__ import annotations
 
 import math
+import numbers
 from collections import deque
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import replace
 from typing import NamedTuple, Protocol, runtime_checkable
 
 import numpy as np
+import pandas as pd
 
 from hdvmass.dataprep.derived import DERIVED, CausalSlope, derived_window_s
 from hdvmass.errors import ConfigError, DataError
@@ -62,6 +72,7 @@ from hdvmass.sensor import rls_kernel as K
 from hdvmass.sensor.batch import (RLS_DERIVED_INPUTS, SUPERVISED_RLS, LearnedSettings, SupervisorSettings, learned_prior_std_kg,
                                   learned_range_kg, rls_required)
 from hdvmass.sensor.config import OMEGA_PER_RPM, RlsSensorConfig
+from hdvmass.sensor.log_check import dropout_jump, sample_bounds
 from hdvmass.sensor.plausibility import SUPERVISED_MAX_REL_STD, inside_network_range, vehicle_mass_plausible
 from hdvmass.sensor.recurrent_step import RecurrentStep
 
@@ -83,11 +94,26 @@ class StreamingEstimator(Protocol):
 
 def _value(sample: Mapping[str, float], key: str) -> float:
     try:
-        return float(sample[key])
+        x = sample[key]
+        return math.nan if x is None else float(x)   # None: a missing value, a gap like NaN
     except KeyError:
         raise DataError(f"sample lacks '{key}'") from None
     except (TypeError, ValueError):
         raise DataError(f"sample '{key}' = {sample[key]!r}: expected a number") from None
+
+
+def _check_rate(rate_hz: object) -> float:
+    if isinstance(rate_hz, bool) or not isinstance(rate_hz, numbers.Real) or not 1.0 <= float(rate_hz) <= 1000.0:
+        raise ConfigError(f"rate_hz = {rate_hz!r}: expected a sample rate of 1..1000 Hz")
+    return float(rate_hz)
+
+
+def _check_model(ckpt: Checkpoint, kind: str, vehicle: VehicleParams, what: str) -> None:
+    if not isinstance(ckpt, Checkpoint) or ckpt.kind != kind:
+        got = ckpt.kind if isinstance(ckpt, Checkpoint) else type(ckpt).__name__
+        raise ConfigError(f"{what}: expected {'an' if kind[0] in 'aeiou' else 'a'} {kind} checkpoint, got {got!r}")
+    if ckpt.vehicle != vehicle.name:
+        raise ConfigError(f"{what}: the {kind} was trained for vehicle {ckpt.vehicle!r}, not {vehicle.name!r}")
 
 
 class RlsStream:
@@ -100,11 +126,15 @@ class RlsStream:
     """
 
     _OPTIONAL = ("clutch_engaged", "brake_pct", "grade_rad", "accel_mps2", "wind_mps", "pedal_pct")
+    # (key, kernel slot, value when the samples do not carry it), as _fill reads them
+    _SLOTS = (("speed_mps", K.R_SPEED, 0.0), ("engine_torque_nm", K.R_TORQUE, 0.0),
+              ("engine_speed_rpm", K.R_OMEGA, 0.0), ("gear", K.R_GEAR, 0.0), ("clutch_engaged", K.R_CLUTCH, 1.0),
+              ("brake_pct", K.R_BRAKE, 0.0), ("grade_rad", K.R_GRADE, 0.0), ("accel_mps2", K.R_ACCEL, 0.0),
+              ("wind_mps", K.R_WIND, 0.0), ("pedal_pct", K.R_PEDAL, 0.0))
 
     def __init__(self, vehicle: VehicleParams, rate_hz: float, config: RlsSensorConfig = RlsSensorConfig(),
                  channels: Sequence[str] = ("clutch_engaged", "brake_pct", "grade_rad")) -> None:
-        if not (isinstance(rate_hz, (int, float)) and 1.0 <= rate_hz <= 1000.0):
-            raise ConfigError(f"rate_hz = {rate_hz!r}: expected 1..1000 Hz")
+        rate_hz = _check_rate(rate_hz)
         unknown = [c for c in channels if c not in self._OPTIONAL]
         if unknown:
             raise ConfigError(f"channels {unknown}: expected some of {list(self._OPTIONAL)}")
@@ -127,6 +157,14 @@ class RlsStream:
             self._slip = (np.zeros(2 * h + 1), np.zeros(4 * h + 1), np.zeros((h + 1, K.N_RAW)))
         self._sample = np.zeros(K.N_RAW)
         self._last = np.zeros(K.N_RAW)
+        # each channel's physical range in the kernel's units, and the falls to 0 that are dropouts
+        bounds = sample_bounds(vehicle)
+        self._lo, self._hi = np.zeros(K.R_BAD), np.zeros(K.R_BAD)
+        for col, slot, _ in self._SLOTS:
+            scale = OMEGA_PER_RPM if slot == K.R_OMEGA else 1.0
+            self._lo[slot], self._hi[slot] = bounds[col][0] * scale, bounds[col][1] * scale
+        self._drop = np.array([dropout_jump("speed_mps", rate_hz),
+                               dropout_jump("engine_speed_rpm", rate_hz) * OMEGA_PER_RPM])
         self.reset()
 
     def reset(self) -> None:
@@ -162,18 +200,16 @@ class RlsStream:
             s[K.R_PEDAL] = sample["pedal_pct"] if self._has["pedal_pct"] else 0.0
         except KeyError as exc:
             raise DataError(f"sample lacks '{exc.args[0]}': the RLS stream needs {self.required} "
-                            f"and was set up with channels {list(self.channels)}") from None
+                            f"and was set up with channels {list(self.channels)} (pass channels=() for samples "
+                            "of the required signals only)") from None
         except (TypeError, ValueError):
-            for key in ("speed_mps", "engine_torque_nm", "engine_speed_rpm", "gear", *self.channels):
-                _value(sample, key)
-            raise
-        s[K.R_BAD] = 0.0
-        if not math.isfinite(s[0] + s[1] + s[2] + s[3] + s[4] + s[5] + s[6] + s[7] + s[8] + s[9]):
-            # a gap: the last good value stands in, and the sample is flagged unusable
-            bad = ~np.isfinite(s[: K.R_BAD])
-            s[: K.R_BAD][bad] = self._last[: K.R_BAD][bad]
-            s[K.R_BAD] = 1.0
-        self._last[:] = s
+            # None is a gap; anything else that is not a number is refused, naming the key
+            for key, slot, default in self._SLOTS:
+                s[slot] = _value(sample, key) if key in self.required or self._has.get(key, False) else default
+            s[K.R_OMEGA] *= OMEGA_PER_RPM
+        # a gap (NaN, outside the physical range, a dropout to 0): the last good value stands in, and the
+        # sample is flagged unusable
+        K.guard_sample(s, self._last, self._lo, self._hi, self._drop)
 
     def update(self, sample: Mapping[str, float]) -> Estimate:
         self._fill(sample)
@@ -212,6 +248,8 @@ class SupervisedRlsStream:
     def __init__(self, vehicle: VehicleParams, rate_hz: float, supervisor: Checkpoint, settings: SupervisorSettings,
                  config: RlsSensorConfig = SUPERVISED_RLS,
                  channels: Sequence[str] = ("clutch_engaged", "brake_pct", "grade_rad")) -> None:
+        rate_hz = _check_rate(rate_hz)
+        _check_model(supervisor, "supervisor", vehicle, "supervised-rls stream")
         if supervisor.input_normaliser is None:
             raise ConfigError("supervised-rls: the supervisor checkpoint carries no input normalisation")
         bad = [f for f in supervisor.feature_names if f not in self._INPUTS]
@@ -346,7 +384,13 @@ class LearnedStream:
     """
 
     def __init__(self, vehicle: VehicleParams, estimator: Checkpoint, settings: LearnedSettings,
-                 config: RlsSensorConfig = RlsSensorConfig()) -> None:
+                 config: RlsSensorConfig = RlsSensorConfig(), rate_hz: float | None = None) -> None:
+        _check_model(estimator, "estimator", vehicle, "lstm stream")
+        # the samples come at the network's own rate (None: taken to): a stream cannot filter down causally
+        # as the batch call resamples (see the module notes)
+        if rate_hz is not None and abs(_check_rate(rate_hz) - settings.rate_hz) > 1e-9 * settings.rate_hz:
+            raise ConfigError(f"lstm stream: rate_hz = {rate_hz!r}, but the network runs at {settings.rate_hz:g} Hz: "
+                              "feed it samples at its rate (or use the batch call, which resamples)")
         if estimator.input_normaliser is None or estimator.label_normaliser is None:
             raise ConfigError("lstm: the estimator checkpoint carries no input/label normalisation")
         self.settings = settings
@@ -379,6 +423,11 @@ class LearnedStream:
         self._lo, self._span = self.norm.x_min, self.norm.span
         self._y_min, self._y_span = float(self.label.x_min[0]), float(self.label.span[0])
         self._all_rows = np.arange(self.n_rows)
+        self.vehicle = vehicle
+        # each logged source's physical range, and the falls to 0 that are dropouts (as RlsStream)
+        bounds = sample_bounds(vehicle)
+        self._bounds = [bounds.get(src, (-math.inf, math.inf)) for src in self._sources]
+        self._drop = [dropout_jump(src, settings.rate_hz) for src in self._sources]
         self.reset()
 
     def reset(self) -> None:
@@ -399,16 +448,18 @@ class LearnedStream:
         self._any = False
         self._done_any = False
         self.last_window_kg = float("nan")
+        self._last_raw = [0.0] * len(self._sources)   # the last good value of each source, to stand in for a gap
 
     def _ok(self, sample: Mapping[str, float], speed: float) -> bool:
+        # the selection criteria; a gap (NaN, None) in any of their signals fails them
         v_kph = speed * 3.6
         ok = self._band[0] <= v_kph <= self._band[1]
         if self._gear is not None:
-            ok = ok and int(_value(sample, "gear")) == self._gear
+            ok = ok and _value(sample, "gear") == self._gear
         if self._crit_clutch and "clutch_engaged" in sample:
-            ok = ok and bool(sample["clutch_engaged"])
+            ok = ok and _value(sample, "clutch_engaged") == 1.0
         if self._crit_brake and "brake_pct" in sample:
-            ok = ok and float(sample["brake_pct"]) <= 0.0
+            ok = ok and _value(sample, "brake_pct") <= 0.0
         return ok
 
     def _onset(self) -> bool:
@@ -420,11 +471,19 @@ class LearnedStream:
 
     def update(self, sample: Mapping[str, float]) -> Estimate:
         raw = [_value(sample, f) for f in self._sources]
+        finite = True
+        for i, value in enumerate(raw):
+            lo, hi = self._bounds[i]
+            # a gap: NaN, outside the physical range, or a dropout to 0 (RlsStream's guard_sample)
+            if not lo <= value <= hi or (value == 0.0 and abs(self._last_raw[i]) > self._drop[i]):
+                raw[i] = self._last_raw[i]
+                finite = False
+            self._last_raw[i] = raw[i]
         for i, slope in self._slopes.items():
             raw[i] = slope.update(raw[i])
         x = np.array(raw, dtype=np.float32)
-        finite = bool(np.isfinite(x).all())
-        if not finite:
+        if not np.isfinite(x).all():
+            finite = False
             x = np.nan_to_num(x)
         speed = float(x[self._i_speed])
         ok = finite and (not self.settings.require_criteria or self._ok(sample, speed))
@@ -480,13 +539,22 @@ class LearnedStream:
         self._k += 1
         if not self._done_any:
             return Estimate(self._mass, self._prior_std, False)
-        ok = self._count > 0 and bool(inside_network_range(self._mass, *self._range))
+        ok = (self._count > 0 and bool(inside_network_range(self._mass, *self._range))
+              and bool(vehicle_mass_plausible(self._mass, self.vehicle)))
         return Estimate(self._mass, self._mass * self._rel_std, ok)
 
 
-def run_stream(estimator: StreamingEstimator, rows: Sequence[Mapping[str, float]]) -> np.ndarray:
-    """Feed ``rows`` one by one; returns (T, 3): mass_kg, mass_std_kg, reliable."""
+def run_stream(estimator: StreamingEstimator, rows: Iterable[Mapping[str, float]] | pd.DataFrame) -> np.ndarray:
+    """Feed ``rows`` (mappings, or a DataFrame's rows) one by one; returns (T, 3): mass_kg, mass_std_kg,
+    reliable."""
+    if isinstance(rows, pd.DataFrame):
+        rows = rows.to_dict(orient="records")
+    elif not isinstance(rows, Sequence):
+        rows = list(rows)
     out = np.empty((len(rows), 3))
     for i, r in enumerate(rows):
+        if not isinstance(r, Mapping):
+            raise DataError(f"sample {i} is a {type(r).__name__}: expected a mapping of signal names to numbers "
+                            "(a dict, or a DataFrame's rows)")
         out[i] = estimator.update(r)
     return out
