@@ -197,6 +197,16 @@ def test_streams_refuse_a_model_for_another_vehicle_kind_or_rate(truck, log_9t, 
             LearnedSettings(**{"n_steps": 40, "rate_hz": 10.0, "rel_std": 0.03, **bad})
 
 
+def test_a_clutch_flag_as_text_reads_as_check_log_reads_it(truck, log_9t):
+    cfg = RlsSensorConfig()
+    rows = _rows(check_log(log_9t[0], truck, rls_required(cfg)))[:3000]
+    text = [{**r, "clutch_engaged": " True" if r["clutch_engaged"] else "false"} for r in rows]
+    np.testing.assert_array_equal(run_stream(RlsStream(truck, 100.0, cfg), text),
+                                  run_stream(RlsStream(truck, 100.0, cfg), rows))
+    with pytest.raises(DataError, match="sample 'clutch_engaged' = 'yes': expected a number"):
+        RlsStream(truck, 100.0, cfg).update({**rows[0], "clutch_engaged": "yes"})
+
+
 def test_run_stream_takes_a_frame_and_refuses_other_rows(truck, log_9t):
     cfg = RlsSensorConfig()
     df = log_9t[0].iloc[:2000]

@@ -95,6 +95,8 @@ class StreamingEstimator(Protocol):
 def _value(sample: Mapping[str, float], key: str) -> float:
     try:
         x = sample[key]
+        if isinstance(x, str) and key == "clutch_engaged" and x.strip().lower() in ("true", "false"):
+            return 1.0 if x.strip().lower() == "true" else 0.0   # as check_log reads a CSV's clutch column
         return math.nan if x is None else float(x)   # None: a missing value, a gap like NaN
     except KeyError:
         raise DataError(f"sample lacks '{key}'") from None
