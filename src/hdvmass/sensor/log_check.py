@@ -190,6 +190,7 @@ def sample_bounds(vehicle: VehicleParams) -> dict[str, tuple[float, float]]:
             "engine_speed_rpm": (-1.0, 1.5 * vehicle.engine.max_speed_rpm),
             "gear": (0.0, float(vehicle.driveline.n_gears)), "clutch_engaged": (0.0, 1.0),
             "brake_pct": (-1.0, 101.0), "pedal_pct": (-1.0, 101.0), "grade_rad": (-0.35, 0.35),
+            # the highest road passes lie below 6 km, the lowest land 0.5 km below sea level
             "accel_mps2": (-15.0, 15.0), "wind_mps": (-40.0, 40.0), "elevation_m": (-500.0, 6000.0)}
 
 
@@ -225,28 +226,34 @@ def _plausible(sig: dict[str, np.ndarray], vehicle: VehicleParams, name: str) ->
             raise DataError(f"{name}: column '{col}' = {float(sig[col][row]):.10g} at row {row} ({int(mask.sum())} rows "
                             f"like it): {expected}")
 
-    top_mps = vehicle.body.top_speed_kph / 3.6
+    # the ranges the streaming estimators take a single sample as a gap outside of
+    bounds = sample_bounds(vehicle)
+
+    def below(col: str) -> np.ndarray:
+        return sig[col] < bounds[col][0]
+
+    def above(col: str) -> np.ndarray:
+        return sig[col] > bounds[col][1]
+
     v = sig["speed_mps"] if "speed_mps" in sig else None
     if v is not None:
-        refuse("speed_mps", v < -1.0, "expected >= 0 m/s (forward driving)")
-        refuse("speed_mps", v > 1.5 * top_mps,
-               f"above 1.5 x the top speed of vehicle '{vehicle.name}' ({1.5 * top_mps:.1f} m/s): "
+        refuse("speed_mps", below("speed_mps"), "expected >= 0 m/s (forward driving)")
+        refuse("speed_mps", above("speed_mps"),
+               f"above 1.5 x the top speed of vehicle '{vehicle.name}' ({bounds['speed_mps'][1]:.1f} m/s): "
                "is the speed in km/h? expected m/s")
     if "gear" in sig:
         g = sig["gear"]
         n = vehicle.driveline.n_gears
-        refuse("gear", (g != np.round(g)) | (g < 0) | (g > n),
+        refuse("gear", (g != np.round(g)) | below("gear") | above("gear"),
                f"expected a whole gear 0..{n} of vehicle '{vehicle.name}' (0 = neutral): wrong vehicle?")
     if "engine_torque_nm" in sig:
-        peak = vehicle.engine.peak_torque_nm
-        tq = sig["engine_torque_nm"]
-        refuse("engine_torque_nm", np.abs(tq) > 1.5 * peak,
-               f"beyond +-1.5 x the peak torque of vehicle '{vehicle.name}' ({1.5 * peak:.0f} N m): "
+        refuse("engine_torque_nm", below("engine_torque_nm") | above("engine_torque_nm"),
+               f"beyond +-1.5 x the peak torque of vehicle '{vehicle.name}' ({bounds['engine_torque_nm'][1]:.0f} N m): "
                "wrong unit (percent, kN m) or wrong vehicle?")
     if "engine_speed_rpm" in sig:
         rpm = sig["engine_speed_rpm"]
-        refuse("engine_speed_rpm", (rpm < -1.0) | (rpm > 1.5 * vehicle.engine.max_speed_rpm),
-               f"expected 0..{1.5 * vehicle.engine.max_speed_rpm:.0f} rpm for vehicle '{vehicle.name}'")
+        refuse("engine_speed_rpm", below("engine_speed_rpm") | above("engine_speed_rpm"),
+               f"expected 0..{bounds['engine_speed_rpm'][1]:.0f} rpm for vehicle '{vehicle.name}'")
         if v is not None and "gear" in sig:
             g = sig["gear"].astype(int)
             n = vehicle.driveline.n_gears
@@ -265,13 +272,14 @@ def _plausible(sig: dict[str, np.ndarray], vehicle: VehicleParams, name: str) ->
                         f"and 'gear' through the ratios of vehicle '{vehicle.name}' (median over "
                         f"{int(moving.sum())} rows in gear above 5 m/s): expected about 1{hint}; wrong vehicle?")
     if "accel_mps2" in sig:
-        refuse("accel_mps2", np.abs(sig["accel_mps2"]) > 15.0, "expected |a| <= 15 m/s^2")
+        refuse("accel_mps2", below("accel_mps2") | above("accel_mps2"),
+               f"expected |a| <= {bounds['accel_mps2'][1]:g} m/s^2")
     if "grade_rad" in sig:
-        refuse("grade_rad", np.abs(sig["grade_rad"]) > 0.35,
-               "expected |grade| <= 0.35 rad: is it in % or degrees? expected radians")
+        refuse("grade_rad", below("grade_rad") | above("grade_rad"),
+               f"expected |grade| <= {bounds['grade_rad'][1]:g} rad: is it in % or degrees? expected radians")
     for col in ("pedal_pct", "brake_pct"):
         if col in sig:
-            refuse(col, (sig[col] < -1.0) | (sig[col] > 101.0), "expected 0..100 %")
+            refuse(col, below(col) | above(col), "expected 0..100 %")
     if "pedal_pct" in sig and "engine_torque_nm" in sig and sig["pedal_pct"].size >= 200:
         # a pedal that never passes 1 % while the engine pulls hard is a fraction 0..1 (under cruise control
         # the pedal reads exactly 0, which this leaves alone)
@@ -285,11 +293,12 @@ def _plausible(sig: dict[str, np.ndarray], vehicle: VehicleParams, name: str) ->
         c = sig["clutch_engaged"]
         refuse("clutch_engaged", (c != 0.0) & (c != 1.0), "expected 0/1 or false/true")
     if "wind_mps" in sig:
-        refuse("wind_mps", np.abs(sig["wind_mps"]) > 40.0, "expected |wind| <= 40 m/s: is it in km/h?")
+        refuse("wind_mps", below("wind_mps") | above("wind_mps"),
+               f"expected |wind| <= {bounds['wind_mps'][1]:g} m/s: is it in km/h?")
     if "elevation_m" in sig:
-        # the highest road passes lie below 6 km, the lowest land 0.5 km below sea level
-        refuse("elevation_m", (sig["elevation_m"] < -500.0) | (sig["elevation_m"] > 6000.0),
-               "expected -500..6000 m above sea level: is it in feet or mm?")
+        lo, hi = bounds["elevation_m"]
+        refuse("elevation_m", below("elevation_m") | above("elevation_m"),
+               f"expected {lo:g}..{hi:g} m above sea level: is it in feet or mm?")
     _torque_matches_pedal(sig, vehicle, name)
 
 
