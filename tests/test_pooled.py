@@ -129,3 +129,28 @@ def test_pooled_config_is_checked():
         RlsSensorConfig(update="pooled", model_rel_std=0.7)
     # the intercept needs the spread of phi: no drive-force selection by default
     assert RlsSensorConfig(update="pooled").min_net_force_n is None
+
+
+def test_a_gap_as_long_as_a_standstill_restarts_the_fit_in_batch_and_stream(truck):
+    # no speed is logged through a gap, so it may hide a standstill and a load change: the pooled sums count
+    # its samples as stopped, and one of standstill_s restarts the fit as a standstill would
+    df, _ = random_pedal_logs(truck, [9800.0], duration_s=420.0, seed=21)[0]
+    df = df.copy()
+    t = df["t_s"].to_numpy()
+    gap = (t >= 150.0) & (t < 162.0)      # 12 s of NaN while driving
+    df.loc[gap, ["speed_mps", "engine_speed_rpm", "engine_torque_nm"]] = np.nan
+    cfg = RlsSensorConfig(update="pooled", standstill_s=10.0, regressors=RegressorConfig(exclude_pedal_released=True))
+    log = check_log(df, truck, rls_required(cfg), max_gap_s=15.0)
+    batch = rls_trace(log, truck, cfg)
+    # the stream takes the log's rows, NaN and all
+    out = run_stream(RlsStream(truck, log.rate_hz, cfg, ("clutch_engaged", "brake_pct", "grade_rad")), df)
+    np.testing.assert_allclose(out[:, 0], batch.mass_kg, rtol=1e-9)
+    np.testing.assert_array_equal(out[:, 2].astype(bool), batch.reliable)
+    assert batch.reliable[(t > 145.0) & (t < 159.5)].all()     # held through the first 10 s of the gap
+    assert not batch.reliable[(t > 160.5) & (t < 163.0)].any()  # then no longer: the fit starts again
+    assert batch.reliable[-1]                                   # the new fit, 2 min of driving later
+    # a gap shorter than standstill_s keeps the fit
+    short = rls_trace(check_log(df, truck, rls_required(cfg), max_gap_s=15.0), truck,
+                      RlsSensorConfig(update="pooled", standstill_s=20.0,
+                                      regressors=RegressorConfig(exclude_pedal_released=True)))
+    assert short.reliable[(t > 145.0) & (t < 170.0)].all()

@@ -226,7 +226,7 @@ def rls_core(log: CheckedLog, vehicle: VehicleParams, config: RlsSensorConfig = 
         y = np.where(use[None], reg.y_mps2, 0.0)
         if config.offset == "pooled":
             # y_j - theta_2 of the pooled fit over the selected samples up to j (RlsSensorConfig.offset)
-            sums, _ = pooled_sums(reg.phi_n[0], reg.y_mps2[0], use, log.signals["speed_mps"], rate,
+            sums, _ = pooled_sums(reg.phi_n[0], reg.y_mps2[0], use, standstill_speed_mps(log), rate,
                                   config.standstill_s)
             offset = offset_from_sums(sums, average_samples(config.pooled_min_s, rate),
                                       config.correlation_samples(rate), config.offset_prior(vehicle))
@@ -262,6 +262,13 @@ def rls_core(log: CheckedLog, vehicle: VehicleParams, config: RlsSensorConfig = 
                                      r_cfg.mass_range.theta_max_per_kg))
     return RlsCore(mass, std, stat, reliable, use, np.where(use, reg.phi_n[0], 0.0), np.where(use, reg.y_mps2[0], 0.0),
                    h, prior_mass, prior_std, offset)
+
+
+def standstill_speed_mps(log: CheckedLog) -> np.ndarray:
+    """The speed the pooled sums judge standstills by: 0 at a masked sample. A gap counts as stopped, since
+    a run of them as long as ``RlsSensorConfig.standstill_s`` may hide a standstill, and with it a load
+    change (the streams count their gap samples alike)."""
+    return np.where(log.masked, 0.0, log.signals["speed_mps"])
 
 
 def last_used_offset(core: RlsCore) -> float:
@@ -308,7 +315,7 @@ def pooled_core(log: CheckedLog, vehicle: VehicleParams, core: RlsCore,
     selected samples (:mod:`hdvmass.sensor.pooled`): held between valid fits, the prior before the first.
     ``reliable``: the current fit is valid and its own std within ``config.reliable_pct`` of the mass."""
     rate = log.rate_hz
-    fit = pooled_fit(core.phi_n, core.y_mps2, core.used, log.signals["speed_mps"], rate, config.standstill_s,
+    fit = pooled_fit(core.phi_n, core.y_mps2, core.used, standstill_speed_mps(log), rate, config.standstill_s,
                      average_samples(config.pooled_min_s, rate), config.correlation_samples(rate))
     std = pooled_std_kg(fit.mass_kg, fit.std_stat_kg, config.gain_std(vehicle), config.model_rel_std)
     t = np.arange(fit.valid.size)

@@ -341,7 +341,9 @@ def step(st: np.ndarray, raw: np.ndarray, ring: np.ndarray, cfg: np.ndarray, tab
                     vahidi_y = a
         pooling = cfg[C_POOLED] != 0.0 or cfg[C_OFFSET] != 0.0
         if pooling:
-            _pooled_sums(st, cfg, phi, y, usable, raw[j_slot, R_SPEED])
+            # a gap counts as stopped: a run of them as long as the standstill may hide one (a load change)
+            still_v = 0.0 if raw[j_slot, R_BAD] != 0.0 else raw[j_slot, R_SPEED]
+            _pooled_sums(st, cfg, phi, y, usable, still_v)
         if usable:
             v = int(cfg[C_VARIANT])
             if v == VAHIDI:
