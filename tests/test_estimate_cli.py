@@ -185,6 +185,12 @@ def _mutations(df: pd.DataFrame) -> dict[str, tuple[pd.DataFrame, str]]:
         "clock 4x fast": (df.assign(t_s=df["t_s"] / 4.0), "is 't_s' in seconds"),
         "speed as true/false": (df.assign(speed_mps=df["speed_mps"] > 20.0), "column 'speed_mps' holds true/false"),
         "elevation in mm": (df.assign(elevation_m=250_000.0), "expected -500..6000 m above sea level"),
+        "elevation in feet": (_graded(df).assign(elevation_m=lambda d: d["elevation_m"] / 0.3048),
+                              "(the elevation in feet?)"),
+        "grade's sign turned": (_graded(df).assign(grade_rad=lambda d: -d["grade_rad"]),
+                                "(the grade's sign turned?); expected metres and radians, positive uphill"),
+        "elevation constant on a graded road": (_graded(df).assign(elevation_m=312.0),
+                                                "leave the column out where it is not measured"),
         "missing column": (df.drop(columns="engine_torque_nm"), "missing column(s) ['engine_torque_nm']"),
         "NaN run": (nan_run, "column 'engine_torque_nm' is nan for 61 rows from row 100"),
         "speed in km/h": (kph, "is the speed in km/h"),
@@ -210,6 +216,17 @@ def _mutations(df: pd.DataFrame) -> dict[str, tuple[pd.DataFrame, str]]:
     }
 
 
+def _graded(df: pd.DataFrame, noise_m: float = 0.0, seed: int = 0) -> pd.DataFrame:
+    """``df`` on a rolling road (an edited log): grade +-4 % over a 1500 m period of the distance driven, and
+    the elevation it climbs to from 120 m, plus GNSS-like noise of ``noise_m`` std."""
+    t, v = df["t_s"].to_numpy(), df["speed_mps"].to_numpy()
+    x = np.r_[0.0, np.cumsum(0.5 * (v[1:] + v[:-1]) * np.diff(t))]
+    grade = 0.04 * np.sin(2 * np.pi * x / 1500.0)
+    climb = np.r_[0.0, np.cumsum(0.5 * (v[1:] * np.sin(grade[1:]) + v[:-1] * np.sin(grade[:-1])) * np.diff(t))]
+    z = 120.0 + climb + np.random.default_rng(seed).normal(0.0, noise_m, t.size)
+    return df.assign(grade_rad=grade, elevation_m=z)
+
+
 def _zeroed(df: pd.DataFrame, col: str, start: int, n_rows: int) -> pd.DataFrame:
     """``col`` at exactly 0 for ``n_rows`` rows from ``start``: the value lost on the bus."""
     out = df.copy()
@@ -221,7 +238,8 @@ BAD_CASES = ["dead torque", "torque in kN m", "clock 4x fast", "speed as true/fa
              "time going back", "text in a number column", "grade in percent", "two runs", "no rows",
              "accelerometer in g", "accelerometer in g, no grade", "stuck torque", "never moves",
              "engine speed dropout of 1 s", "time as dates", "name with a space",
-             "gear a hair below 8", "pedal as a fraction"]
+             "gear a hair below 8", "pedal as a fraction", "elevation in feet", "grade's sign turned",
+             "elevation constant on a graded road"]
 
 
 @pytest.mark.parametrize("case", BAD_CASES)
@@ -236,6 +254,18 @@ def test_bad_log_gives_one_clear_line(tmp_path, base_log, capsys, case):
     assert err.startswith("error: ") and len(err.splitlines()) == 1
     assert expected in err
     assert out.read_text() == "previous result\n"  # never clobbered on error
+
+
+@pytest.mark.parametrize("noise_m", [0.0, 0.3, 15.0])
+def test_an_elevation_that_follows_the_grade_passes(tmp_path, base_log, capsys, noise_m):
+    # metres that climb with the grade pass, and so does a GNSS height too noisy to judge (15 m std over a
+    # climb of 19 m): the check refuses only what it can tell
+    log = tmp_path / "graded.parquet"
+    _graded(base_log, noise_m).to_parquet(log, index=False)
+    assert main(_estimate(log, "--method", "rls", "--json")) == 0, capsys.readouterr().err
+    # the same noisy height in feet is no clearer: passed too, where metres in feet without noise are refused
+    _graded(base_log, noise_m).assign(elevation_m=lambda d: d["elevation_m"] / 0.3048).to_parquet(log, index=False)
+    assert main(_estimate(log, "--method", "rls", "--json")) == (0 if noise_m > 1.0 else 2)
 
 
 def test_short_nan_gap_is_masked_and_reported(tmp_path, base_log, capsys):

@@ -23,7 +23,9 @@ row (0-based position in the table as read) and what was expected:
   (a dead channel, or kN m / percent logged as N m), and an accelerometer
   that disagrees with the slope of the speed by more than 2x (3x when the
   grade is not logged): time stamps in another unit, or the accelerometer
-  in g;
+  in g; an elevation that climbs by other than the integral of sin(grade)
+  over the distance driven (0.5..2 x): elevation in feet, or the grade's
+  sign turned;
 * a speed, engine speed, torque or accelerometer that holds one value over
   the whole log (stuck or dead; a speed of 0 throughout: a parked vehicle);
 * a dropout to 0 longer than ``max_gap_s`` (:data:`DROPOUT_LIMITS`);
@@ -391,6 +393,43 @@ def _accel_matches_speed(sig: dict[str, np.ndarray], t: np.ndarray, name: str) -
             "(not stuck)?")
 
 
+# elevation change / the climb the grade gives over the distance driven: outside this band one of the two
+# is not in its unit (feet: 3.28) or the grade's sign is turned
+ELEVATION_RATIO_BAND = (0.5, 2.0)
+ELEVATION_CLIMB_MIN_M = 10.0  # below this range of the grade's climb the comparison is noise
+ELEVATION_CORRELATION_MIN = 0.5
+
+
+def _elevation_matches_grade(sig: dict[str, np.ndarray], t: np.ndarray, name: str) -> None:
+    """Over the distance driven, the elevation climbs by the integral of sin(grade): dz = sin(gamma) dx."""
+    if not all(c in sig for c in ("elevation_m", "grade_rad", "speed_mps")):
+        return
+    v, z = sig["speed_mps"], sig["elevation_m"]
+    # the climb the grade gives: z_grade(t) = int v sin(gamma) dt (trapezoidal, the log's own clock)
+    rate_of_climb = v * np.sin(sig["grade_rad"])
+    climb = np.r_[0.0, np.cumsum(0.5 * (rate_of_climb[1:] + rate_of_climb[:-1]) * np.diff(t))]
+    if np.ptp(climb) < ELEVATION_CLIMB_MIN_M:
+        return  # too little climbing to judge
+    x, y = climb - climb.mean(), z - z.mean()
+    xx, yy = float(np.dot(x, x)), float(np.dot(y, y))
+    if yy == 0.0:
+        gain = 0.0  # an elevation that never changes while the grade climbs: a stuck channel or a flat map
+    else:
+        if float(np.dot(x, y)) ** 2 / (xx * yy) < ELEVATION_CORRELATION_MIN ** 2:
+            return  # the two hardly move together (a noisy GNSS height, another reference): no verdict
+        gain = float(np.dot(x, y)) / xx
+    lo, hi = ELEVATION_RATIO_BAND
+    if not lo <= gain <= hi:
+        hint = (" (the elevation in feet?)" if 2.8 <= gain <= 3.8 else
+                " (the grade's sign turned?)" if -hi <= gain <= -lo else
+                " (the elevation in mm or cm?)" if gain >= 50.0 else
+                " (a constant elevation: leave the column out where it is not measured)" if yy == 0.0 else "")
+        raise DataError(
+            f"{name}: column 'elevation_m' changes {gain:.3g} x the climb that 'grade_rad' gives over the "
+            f"distance driven ({float(np.ptp(climb)):.0f} m of climb over {t.size} rows): expected about 1 "
+            f"({lo:g}..{hi:g}){hint}; expected metres and radians, positive uphill")
+
+
 def check_log(df: pd.DataFrame, vehicle: VehicleParams, required: Sequence[str], name: str = "log",
               max_gap_s: float = 0.2, optional: Sequence[str] = OPTIONAL) -> CheckedLog:
     """Check one run's table and return its signals; raises DataError naming column and row."""
@@ -449,6 +488,7 @@ def check_log(df: pd.DataFrame, vehicle: VehicleParams, required: Sequence[str],
         signals[col] = x
     _plausible(signals, vehicle, name)
     _accel_matches_speed(signals, t, name)
+    _elevation_matches_grade(signals, t, name)
     _not_stuck(signals, rate, name)
     if "gear" in signals:
         signals["gear"] = signals["gear"].astype(np.int64)
