@@ -21,7 +21,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
-from hdvmass.config import compose_params, load_params, write_params  # noqa: E402
+from hdvmass.config import compose_params, load_params  # noqa: E402
+from hdvmass.io.params_file import write_params  # noqa: E402
 
 DATASETS = ("estimator", "truck_test")
 SEEDS = (20240614, 1, 2, 3)  # the seed study's: the configured seed and three more

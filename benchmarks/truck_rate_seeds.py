@@ -43,7 +43,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
-from hdvmass.config import compose_params, load_params, write_params  # noqa: E402
+from hdvmass.config import compose_params, load_params  # noqa: E402
+from hdvmass.io.params_file import write_params  # noqa: E402
 
 MAX_EPOCHS = {5: 130, 10: 150}  # each rate's schedule as it was the default
 ALLOCATOR = "glibc.malloc.mmap_threshold=4294967296:glibc.malloc.trim_threshold=17179869184"
@@ -79,6 +80,7 @@ def prepared_dir(rate: int, configured_rate: float, work: Path, data: Path) -> P
     out = work / f"prepared_{rate}hz"
     if not (out / "truck_test.parquet").exists():
         params = work / f"preprocess_{rate}hz.yaml"
+        work.mkdir(parents=True, exist_ok=True)
         write_params(params, _compose([f"preprocess.truck.rate_hz={rate}"]))
         print(f"preprocess at {rate} Hz -> {out}", file=sys.stderr, flush=True)
         _run([sys.executable, "stages/preprocess.py", "--params", str(params), "--raw", str(data / "raw"),

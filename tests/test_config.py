@@ -110,3 +110,75 @@ def _leaves(tree):
             yield from _leaves(v)
         else:
             yield v
+
+
+COMPOSE_REFUSALS = [
+    ("profile=nosuch", "Could not find 'profile/nosuch'; Available options in 'profile': quick, smoke, thesis"),
+    ("train_estimator.truck.cel=gru", "Key 'cel' is not in struct (a key that is not in conf/ is added with +key"),
+    ("train_estimator.truck.cell=rnn", "NetConfig.cell = 'rnn' is invalid"),
+    ("train_estimator.truck.lr_initial=abc", "TrainConfig.lr_initial = 'abc' is invalid"),
+    ("datasets.bus_test.sample_rate_hz=30", "datasets.bus_test.sample_rate_hz = 30: must divide the simulator's 100 Hz"),
+    ("datasets.bus_test.masses_kg=[]", "datasets.bus_test.masses_kg = []: expected a non-empty list"),
+    ("sim.dt_s=abc", "sim.dt_s = 'abc': expected a number of seconds"),
+    ("preprocess.criteria.gear=9", "preprocess.criteria.gear = 9: vehicle 'truck' of dataset 'supervisor' has gears 1..8"),
+    ("preprocess.criteria.no_braking=no", "preprocess.criteria.no_braking = 'no': expected true or false"),
+    ("+preprocess.criteria.foo=1", "preprocess.criteria: unknown key(s) ['foo']"),
+    ("preprocess.truck.sequence_s=7.3", "preprocess.truck.sequence_s = 7.3 at rate_hz = 5: gives 36.5 samples"),
+    ("~preprocess.truck.features", "preprocess.truck: required key(s) ['features'] missing"),
+    ("rls.forgetting=1.5", "rls.forgetting = 1.5: expected a forgetting factor 0 < lambda <= 1"),
+    ("rls.supervisor_sequence_s=0", "rls.supervisor_sequence_s = 0: expected seconds > 0"),
+    ("rls.regularisation=abc", "rls.regularisation = 'abc': expected a number > 0"),
+    ("supervisor.target_precision=1.5", "supervisor.target_precision = 1.5: expected a precision 0 < p <= 1"),
+    ("supervisor.variants.thesis.inputs=[speed_mps,nosuch]", "['nosuch'] are not labelled columns"),
+    ("supervisor.unseen_dataset=x", "supervisor.unseen_dataset = 'x': not labelled"),
+]
+
+
+@pytest.mark.parametrize("override,expected", COMPOSE_REFUSALS, ids=[o for o, _ in COMPOSE_REFUSALS])
+def test_compose_params_refuses_a_bad_value_before_writing(tmp_path, capsys, override, expected):
+    # the stages' own checks run on the composition: a bad value stops here, not ten minutes into dvc repro
+    from hdvmass.cli import main
+
+    out = tmp_path / "params.yaml"
+    out.write_text("previous\n")
+    assert main(["compose-params", "profile=smoke", override, "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("error: ") and len(err.splitlines()) == 1, err
+    assert expected in err, err
+    assert out.read_text() == "previous\n"
+
+
+def test_compose_params_output_path_errors_and_success(tmp_path, capsys):
+    from hdvmass.cli import main
+
+    assert main(["compose-params", "profile=smoke", "--out", str(tmp_path)]) == 2
+    assert "is a folder; expected a file path" in capsys.readouterr().err
+    assert main(["compose-params", "profile=smoke", "--out", str(tmp_path / "no" / "p.yaml")]) == 2
+    assert "does not exist; expected an existing folder" in capsys.readouterr().err
+    ro = tmp_path / "ro.yaml"
+    ro.write_text("kept\n")
+    ro.chmod(0o444)
+    assert main(["compose-params", "profile=smoke", "--out", str(ro)]) == 2
+    assert "the existing file is read-only" in capsys.readouterr().err and ro.read_text() == "kept\n"
+    out = tmp_path / "p.yaml"
+    assert main(["compose-params", "profile=smoke", "--out", str(out)]) == 0
+    assert f"wrote {out.resolve()}" in capsys.readouterr().out
+    assert load_params(out) == compose_params(["profile=smoke"])
+
+
+@pytest.mark.parametrize("text,expected", [("seed: [1, 2\n", "line 2, column 1: invalid YAML"),
+                                           ("- 1\n- 2\n", "expected a mapping at the top level")])
+def test_a_broken_params_file_is_one_line(tmp_path, text, expected):
+    path = tmp_path / "params.yaml"
+    path.write_text(text)
+    with pytest.raises(ConfigError, match=expected.replace("[", r"\[")):
+        load_params(path)
+    with pytest.raises(ConfigError, match="is a folder"):
+        load_params(tmp_path)
+
+
+@pytest.mark.parametrize("profile", ["smoke", "quick", "thesis"])
+def test_every_profile_passes_every_stage_check(profile):
+    from hdvmass.params_check import check_params
+
+    check_params(compose_params([f"profile={profile}"]))

@@ -65,7 +65,8 @@ def smoke_repo(tmp_path_factory) -> Path:
             dst.parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(src, dst)
     subprocess.run(["git", "init", "-q"], cwd=repo, check=True)
-    from hdvmass.config import compose_params, write_params
+    from hdvmass.config import compose_params
+    from hdvmass.io.params_file import write_params
 
     write_params(repo / "params.yaml", compose_params(["profile=smoke"]))
     _dvc(repo, "repro")

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from hdvmass.errors import HdvmassError, run_user_command  # noqa: F401  (re-exported)
+from hdvmass.io.atomic import write_text_output
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -57,16 +58,24 @@ def _main(argv: list[str] | None = None) -> int:
 
         return run_user_command(template)
     if args.command == "compose-params":
-        from hdvmass.config import compose_params, write_params
+        from hdvmass.config import compose_params
+        from hdvmass.io.params_file import write_params
+        from hdvmass.params_check import check_params
 
-        return run_user_command(lambda: write_params(args.out, compose_params(args.overrides)))
+        def compose() -> None:
+            params = compose_params(args.overrides)
+            check_params(params)  # every stage's settings, before the file is replaced
+            out = write_params(args.out, params)
+            print(f"wrote {out.resolve()} (overrides: {' '.join(args.overrides) or 'none'})")
+
+        return run_user_command(compose)
     if args.command == "realism":
         from hdvmass.evaluation.realism import realism_markdown
 
         def work() -> None:
             text = realism_markdown()
             if args.out:
-                args.out.write_text(text)
+                write_text_output(args.out, text)
             print(text)
 
         return run_user_command(work)
@@ -78,7 +87,7 @@ def _main(argv: list[str] | None = None) -> int:
             text = f"sweep {run.info.run_name} ({run.info.run_id}, {run.info.status}), {len(rows)} runs\n\n"
             text += format_sweep_table(rows)
             if args.out:
-                args.out.write_text(text)
+                write_text_output(args.out, text)
             print(text, end="")
 
         return run_user_command(table)
@@ -90,7 +99,7 @@ def _main(argv: list[str] | None = None) -> int:
         def test_sets() -> None:
             errors = estimator_test_errors(args.models, args.prepared)
             if args.json:
-                args.json.write_text(json.dumps(errors, indent=1) + "\n")
+                write_text_output(args.json, json.dumps(errors, indent=1) + "\n", "--json")
             print(format_test_errors(errors), end="")
 
         return run_user_command(test_sets)

@@ -18,6 +18,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import sys
+
 import hydra
 from omegaconf import DictConfig
 
@@ -27,9 +29,15 @@ CONF_DIR = str(Path(__file__).resolve().parents[2] / "conf")
 
 @hydra.main(config_path=CONF_DIR, config_name="estimator_sweep", version_base="1.3")
 def main(cfg: DictConfig) -> float:
+    from hdvmass.errors import HdvmassError
     from hdvmass.io.sweep import run_sweep_job
 
-    return run_sweep_job(cfg)
+    try:
+        return run_sweep_job(cfg)
+    except HdvmassError as exc:
+        # a user's mistake: one line, as every other command gives it, instead of Hydra's job traceback
+        print(f"error: {exc}", file=sys.stderr)
+        raise SystemExit(2) from None
 
 
 if __name__ == "__main__":

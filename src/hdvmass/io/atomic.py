@@ -31,3 +31,23 @@ def atomic_save(path: str | os.PathLike[str], save: Callable[[str], object]) -> 
         if os.path.exists(tmp):
             os.unlink(tmp)
     return path
+
+
+def write_text_output(path: str | os.PathLike[str], text: str, option: str = "--out") -> Path:
+    """``text`` to the output file a user named with ``option``, atomically; a folder, a missing folder, a
+    read-only file or a failed write is a ConfigError naming it (an existing file there stays whole)."""
+    from hdvmass.errors import ConfigError
+
+    path = Path(path)
+    if path.is_dir():
+        raise ConfigError(f"{option} {path}: is a folder; expected a file path")
+    if not path.parent.is_dir():
+        raise ConfigError(f"{option} {path}: the folder {path.parent} does not exist; expected an existing folder")
+    if path.exists() and not (path.stat().st_mode & stat.S_IWUSR):
+        # the atomic rename would replace it all the same (it needs only the folder writable)
+        raise ConfigError(f"{option} {path}: the existing file is read-only; expected a writable file")
+    try:
+        return atomic_save(path, lambda tmp: Path(tmp).write_text(text, encoding="utf-8"))
+    except OSError as exc:
+        raise ConfigError(f"{option} {path}: could not write ({exc.strerror}); an existing file there is "
+                          "unchanged") from None

@@ -91,7 +91,13 @@ def offline_template(npm_dir: str | os.PathLike[str]) -> str:
 
 
 def write_template(out: str | os.PathLike[str], npm_dir: str | os.PathLike[str]) -> Path:
-    from hdvmass.io.atomic import atomic_save
+    from hdvmass.io.atomic import write_text_output
 
+    out, npm_dir = Path(out), Path(npm_dir)
+    if out.is_dir():
+        raise ConfigError(f"--out {out}: is a folder; expected a file path (.html)")
+    if npm_dir.exists() and not npm_dir.is_dir():
+        raise ConfigError(f"--npm-dir {npm_dir}: is a file; expected a folder for npm to install vega into")
+    out.parent.mkdir(parents=True, exist_ok=True)
     text = offline_template(install_packages(npm_dir))
-    return atomic_save(out, lambda tmp: Path(tmp).write_text(text, encoding="utf8"))
+    return write_text_output(out, text)

@@ -15,22 +15,81 @@ from hdvmass.dataprep.prepare import minmax_stats
 from hdvmass.dataprep.tables import to_wide
 from hdvmass.errors import ConfigError
 from hdvmass.estimation.labelling import (VARIANTS, balanced_window_split, estimate_mass,
-                                         estimate_mass_and_regressors, excitation_features, reliability_labels)
+                                         estimate_mass_and_regressors, excitation_features, regressor_config,
+                                         reliability_labels, rls_config)
 from hdvmass.estimation.regressors import REQUIRED
 from hdvmass.io.parquet import read_dataset, scenario_table, write_dataset
 from hdvmass.physics.vehicle import VehicleParams
 
 SUPERVISOR_INPUTS = ["speed_mps", "engine_speed_rpm", "engine_torque_nm", "accel_mps2"]  # thesis 4.2, + m_hat
+LABELS = ("label", "label_gain_free")  # the thesis's label, and the one without the run's torque error
+
+
+def _number(rp: dict[str, Any], key: str, default: float, lo: float, hi: float, expected: str) -> float:
+    v = rp.get(key, default)
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not lo < v <= hi:
+        raise ConfigError(f"rls.{key} = {v!r}: expected {expected}")
+    return float(v)
+
+
+def _names(rp: dict[str, Any], key: str, default: list[str]) -> list[str]:
+    v = rp.get(key, default)
+    if not isinstance(v, list) or not all(isinstance(x, str) for x in v):
+        raise ConfigError(f"rls.{key} = {v!r}: expected a list of dataset names")
+    return v
+
+
+def rls_settings(rp: Any, rate_hz: float = 100.0) -> dict[str, Any]:
+    """``params['rls']``, every value checked before any data is read (``rate_hz``: a rate to build the RLS
+    configs at; the data's own rate sets the window's samples)."""
+    if not isinstance(rp, dict):
+        raise ConfigError("params: required key 'rls' is missing")
+    missing = [k for k in ("window_s", "reliable_threshold_pct", "supervisor_sequence_s", "split",
+                           "report_times_s") if k not in rp]
+    if missing:
+        raise ConfigError(f"rls: required key(s) {missing} missing")
+    _number(rp, "window_s", 120, 0.0, 1e6, "seconds > 0")
+    _number(rp, "regularisation", 1e6, 0.0, float("inf"), "a number > 0")
+    _number(rp, "theta0_per_kg", 1e-4, 0.0, 1.0, "1 / (a start mass in kg), > 0")
+    for key in ("forgetting", "forgetting_grade"):
+        _number(rp, key, 0.999, 0.0, 1.0, "a forgetting factor 0 < lambda <= 1")
+    _number(rp, "reliable_threshold_pct", 3.0, 0.0, 99.999, "a threshold 0 < % < 100")
+    _number(rp, "supervisor_sequence_s", 120, 0.0, 1e6, "seconds > 0")
+    times = rp.get("report_times_s", [30])
+    if (not isinstance(times, list) or not times
+            or not all(isinstance(t, (int, float)) and not isinstance(t, bool) and t > 0 for t in times)):
+        raise ConfigError(f"rls.report_times_s = {times!r}: expected a non-empty list of seconds > 0")
+    names = _names(rp, "label_datasets", ["supervisor"])
+    if not names:
+        raise ConfigError("rls.label_datasets = []: expected the supervisor datasets to label")
+    stray = sorted(set(_names(rp, "test_only_datasets", [])) - set(names))
+    if stray:
+        raise ConfigError(f"rls.test_only_datasets: {stray} are not in rls.label_datasets {names}")
+    split = rp.get("split", [0.8, 0.1, 0.1])
+    if (not isinstance(split, list) or len(split) != 3
+            or not all(isinstance(f, (int, float)) and not isinstance(f, bool) for f in split)):
+        raise ConfigError(f"rls.split = {split!r}: expected three fractions summing to 1")
+    regressor_config(rp)
+    # the configured variant and every variant of the comparison table, as the stage builds them
+    for variant in dict.fromkeys([rp.get("variant", "sliding_window"), *VARIANTS]):
+        try:
+            rls_config(rp, rate_hz, variant)
+        except (TypeError, ValueError) as exc:
+            if isinstance(exc, ConfigError):
+                raise
+            raise ConfigError(f"rls ({variant}): {exc}") from None
+    return rp
 
 
 def label_all(params: dict[str, Any], prepared_dir: Path, out_dir: Path, metrics_path: Path,
               variants_path: Path) -> dict[str, Any]:
     """Label every dataset of ``rls.label_datasets``; the variant table is written for the first."""
-    rp = params.get("rls")
-    if not isinstance(rp, dict):
-        raise ConfigError("params: required key 'rls' is missing")
+    rp = rls_settings(params.get("rls"))
     names = list(rp.get("label_datasets", ["supervisor"]))
     test_only = set(rp.get("test_only_datasets", []))
+    missing = [n for n in names if not (prepared_dir / f"{n}.parquet").exists()]
+    if missing:
+        raise ConfigError(f"rls.label_datasets: {missing} not found in {prepared_dir} (run preprocess first)")
     metrics: dict[str, Any] = {}
     for i, name in enumerate(tqdm(names, desc="rls_label", unit="dataset")):
         metrics[name] = label_dataset(params, rp, prepared_dir / f"{name}.parquet", out_dir / f"{name}.parquet",
@@ -88,8 +147,7 @@ def label_dataset(params: dict[str, Any], rp: dict[str, Any], prepared: Path, ou
         **{c: v[:, :t_used].ravel().astype(np.float32) for c, v in extra.items()},
         "mass_kg": mass[:, :t_used].ravel().astype(np.float32),
         "usable": usable[:, :t_used].ravel(),
-        "label": label[:, :t_used].ravel(),
-        "label_gain_free": label_gain_free[:, :t_used].ravel(),
+        **dict(zip(LABELS, (label[:, :t_used].ravel(), label_gain_free[:, :t_used].ravel()))),
     })
     prov = {"source": str(prepared), "vehicle": meta["vehicle"], "sample_rate_hz": rate, "rls": rp,
             "scenarios": meta["scenarios"]}

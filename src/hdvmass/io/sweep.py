@@ -26,7 +26,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from hdvmass.errors import ConfigError
+from hdvmass.errors import ConfigError, HdvmassError
 
 __all__ = [
     "PARENT_ENV",
@@ -168,7 +168,15 @@ def run_sweep_job(config: Any) -> float:
 
     raw = OmegaConf.to_container(config, resolve=True)
     params, sweep = sweep_params(raw)  # type: ignore[arg-type]
-    (spec,) = estimator_specs(params)
+    try:
+        (spec,) = estimator_specs(params)
+    except ConfigError as exc:
+        # the sweep sets train_estimator.networks from sweep.network: name the key the user set
+        raise ConfigError(f"sweep.network = {sweep.get('network')!r}: {exc}") from None
+    prepared = Path(str(sweep.get("prepared") or "data/prepared"))
+    if not prepared.is_dir():
+        raise ConfigError(f"sweep.prepared = {str(prepared)!r}: no such folder; expected the prepared datasets "
+                          "(`dvc repro preprocess`), relative to the folder the sweep runs in")
     job_num, out_dir, overrides = None, Path("."), []
     if HydraConfig.initialized():
         hc = HydraConfig.get()
@@ -187,7 +195,7 @@ def run_sweep_job(config: Any) -> float:
     }
     tracking = Tracking(str(sweep.get("experiment") or DEFAULT_SWEEP_EXPERIMENT), parent, uri,
                         {"hdvmass.sweep": str(sweep.get("name"))})
-    summary = train_network(spec, Path(str(sweep.get("prepared") or "data/prepared")),
+    summary = train_network(spec, prepared,
                             checkpoint_path(out_dir, spec.name), tracking,
                             run_name=_run_name(spec, sweep, job_num), extra_params=extra,
                             log_every_epochs=int(sweep.get("log_every_epochs") or 0))
@@ -258,8 +266,20 @@ def sweep_table(parent: str, experiment: str | None = None, uri: str | None = No
 
     from hdvmass.io.tracking import tracking_uri
 
-    client = MlflowClient(tracking_uri=uri or tracking_uri())
-    run = find_parent_run(client, parent, experiment)
+    uri = uri or tracking_uri()
+    if uri.startswith("sqlite:///") and not Path(uri[len("sqlite:///"):]).is_file():
+        # MLflow would create an empty store there (and its folder): a table of nothing, in the wrong place
+        raise ConfigError(f"--parent {parent}: no MLflow store at {uri} ({Path(uri[len('sqlite:///'):]).resolve()}); "
+                          "expected the store the sweep logged to: run from the repository root or set "
+                          "MLFLOW_TRACKING_URI")
+    try:
+        client = MlflowClient(tracking_uri=uri)
+        run = find_parent_run(client, parent, experiment)
+    except HdvmassError as exc:
+        raise type(exc)(f"{exc} (store {uri})") from None
+    except Exception as exc:  # noqa: BLE001 - MLflow raises its own kinds for an unknown scheme or a bad store
+        first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise ConfigError(f"MLflow store {uri}: {first}; expected sqlite:///PATH or a tracking server URL") from None
     children = client.search_runs([run.info.experiment_id],
                                   filter_string=f"tags.`mlflow.parentRunId` = '{run.info.run_id}'",
                                   max_results=5000)

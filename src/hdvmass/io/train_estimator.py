@@ -394,12 +394,10 @@ def train_all(
 
 
 def _load_estimator(path: Path):
-    import torch
-
-    from hdvmass.learning.checkpoint import checkpoint_from_dict
+    from hdvmass.learning.checkpoint import checkpoint_from_dict, read_checkpoint_dict
 
     # vehicle and kind are read from the file itself: the names decide which test set applies
-    data = torch.load(path, map_location="cpu", weights_only=True)
+    data = read_checkpoint_dict(path)
     vehicle = data.get("vehicle") if isinstance(data, dict) else None
     return checkpoint_from_dict(data, expected_kind="estimator", expected_vehicle=str(vehicle), source=str(path))
 

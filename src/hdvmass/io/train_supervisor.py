@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pyarrow.parquet as pq
 import torch
 
 from hdvmass.dataprep.tables import to_wide
@@ -57,19 +58,20 @@ def train_all(params: dict[str, Any], labelled_dir: Path, raw_dir: Path, models_
     Figures go to ``figures_dir`` when given; in the pipeline the `evaluate`
     stage draws them from the checkpoints (one stage owns reports/figures).
     """
-    sp = params.get("supervisor")
-    if not isinstance(sp, dict):
-        raise ConfigError("params: required key 'supervisor' is missing")
+    sp = supervisor_settings(params.get("supervisor"))  # configuration errors before any work
     n_jobs = sp.get("n_jobs", 1)
-    if isinstance(n_jobs, bool) or not isinstance(n_jobs, int) or n_jobs < 1:
-        raise ConfigError(f"supervisor.n_jobs = {n_jobs!r} is invalid: must be an integer >= 1")
-    NetConfig.from_dict(dict(sp["net"]))  # configuration errors before any work
-    TrainConfig.from_dict(dict(sp["train"]))
-    average_reliable_s(sp)
     for variant, vcfg in sp["variants"].items():
         path = labelled_dir / f"{vcfg['train_dataset']}.parquet"
         if not path.exists():
             raise ConfigError(f"supervisor.variants.{variant}.train_dataset: {path} does not exist")
+        columns = pq.read_schema(path).names
+        for key, names in (("inputs", list(vcfg["inputs"])), ("label", [str(vcfg.get("label", "label"))])):
+            bad = [c for c in names if c not in columns]
+            if bad:
+                offered = [c for c in columns if c not in ("scenario_id", "t_s", "window_id", "step", "split",
+                                                           "mass_kg", "usable")]
+                raise ConfigError(f"supervisor.variants.{variant}.{key}: {bad} not in the labelled dataset "
+                                  f"{path.name}; expected some of {offered}")
     tracking.ensure_database()  # before parallel jobs: SQLite schema migrations race
     wltc = wltc_run(params, raw_dir)
     models_dir.mkdir(parents=True, exist_ok=True)
@@ -184,6 +186,42 @@ def _train_variant(job: tuple) -> tuple[str, dict[str, Any]]:
     supervisor_figures(figures_dir, variant, res.history, xs["test"], ys["test"], predict(res.model, xs["test"]),
                        arr, norm, inputs, thr, wltc_trace)
     return variant, result
+
+
+def supervisor_settings(sp: Any) -> dict[str, Any]:
+    """``params['supervisor']``, every value checked before any data is read or any variant trains."""
+    if not isinstance(sp, dict):
+        raise ConfigError("params: required key 'supervisor' is missing")
+    missing = [k for k in ("rate_hz", "net", "train", "target_precision", "start_mass_kg", "unseen_dataset",
+                           "wltc_dataset", "variants") if k not in sp]
+    if missing:
+        raise ConfigError(f"supervisor: required key(s) {missing} missing")
+    n_jobs = sp.get("n_jobs", 1)
+    if isinstance(n_jobs, bool) or not isinstance(n_jobs, int) or n_jobs < 1:
+        raise ConfigError(f"supervisor.n_jobs = {n_jobs!r} is invalid: must be an integer >= 1")
+    for key, lo, hi, expected in (("rate_hz", 0.0, 1000.0, "a rate 0 < Hz <= 1000"),
+                                  ("target_precision", 0.0, 1.0, "a precision 0 < p <= 1"),
+                                  ("start_mass_kg", 0.0, 1e6, "a mass in kg > 0")):
+        v = sp[key]
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not lo < v <= hi:
+            raise ConfigError(f"supervisor.{key} = {v!r}: expected {expected}")
+    for key in ("net", "train"):
+        if not isinstance(sp[key], dict):
+            raise ConfigError(f"supervisor.{key} = {sp[key]!r}: expected a mapping")
+    NetConfig.from_dict(dict(sp["net"]))
+    TrainConfig.from_dict(dict(sp["train"]))
+    average_reliable_s(sp)
+    variants = sp["variants"]
+    if not isinstance(variants, dict) or not variants:
+        raise ConfigError(f"supervisor.variants = {variants!r}: expected a mapping of variant names to settings")
+    for variant, vcfg in variants.items():
+        where = f"supervisor.variants.{variant}"
+        if not isinstance(vcfg, dict) or "train_dataset" not in vcfg or "inputs" not in vcfg:
+            raise ConfigError(f"{where} = {vcfg!r}: expected a mapping with train_dataset and inputs")
+        inputs = vcfg["inputs"]
+        if not isinstance(inputs, list) or not inputs or not all(isinstance(c, str) for c in inputs):
+            raise ConfigError(f"{where}.inputs = {inputs!r}: expected a non-empty list of column names")
+    return sp
 
 
 def average_reliable_s(sp: dict[str, Any]) -> float:
