@@ -256,6 +256,25 @@ def test_bad_log_gives_one_clear_line(tmp_path, base_log, capsys, case):
     assert out.read_text() == "previous result\n"  # never clobbered on error
 
 
+def test_short_pedal_steps_pass_the_accelerometer_check(truck):
+    # over 10 s the wheels' slip transient at a pedal step moves the wheel speed's slope against the body's
+    # accelerometer (the estimator datasets give 0.61-1.73): honest short logs are judged in the wide band
+    from hdvmass.sensor.log_check import ACCEL_RATIO_BAND_NO_GRADE, accel_gain, check_log
+    from hdvmass.sensor.simlogs import ramp_logs
+
+    logs = ramp_logs(truck, [6900.0, 8700.0, 10500.0], [60.0, 70.0, 80.0, 90.0], [0.0, 20.0], [60.0, 80.0, 100.0],
+                     [0.5, 1.5], 10.0, seed=5)
+    gains = []
+    for df, _ in logs:
+        log = check_log(df.drop(columns=[c for c in df.columns if c.startswith("true_")]), truck,
+                        ["speed_mps", "engine_torque_nm", "engine_speed_rpm", "gear"])
+        found = accel_gain(log.signals, log.t_s)
+        if found is not None:
+            gains.append(found[0])
+    lo, hi = ACCEL_RATIO_BAND_NO_GRADE
+    assert len(gains) >= 10 and all(lo <= g <= hi for g in gains), gains
+
+
 @pytest.mark.parametrize("noise_m", [0.0, 0.3, 15.0])
 def test_an_elevation_that_follows_the_grade_passes(tmp_path, base_log, capsys, noise_m):
     # metres that climb with the grade pass, and so does a GNSS height too noisy to judge (15 m std over a

@@ -22,8 +22,9 @@ row (0-based position in the table as read) and what was expected:
   vehicle's full-load curve gives with the accelerator more than half down
   (a dead channel, or kN m / percent logged as N m), and an accelerometer
   that disagrees with the slope of the speed by more than 2x (3x when the
-  grade is not logged): time stamps in another unit, or the accelerometer
-  in g; an elevation that climbs by other than the integral of sin(grade)
+  grade is not logged or the log drives under 60 s; judged where the two
+  correlate by 0.8 or more): time stamps in another unit, or the
+  accelerometer in g; an elevation that climbs by other than the integral of sin(grade)
   over the distance driven (0.5..2 x): elevation in feet, or the grade's
   sign turned;
 * a speed, engine speed, torque or accelerometer that holds one value over
@@ -52,7 +53,8 @@ from hdvmass.dataprep.validate import validate_log
 from hdvmass.errors import DataError
 from hdvmass.physics.vehicle import G_MPS2, VehicleParams
 
-__all__ = ["CheckedLog", "OPTIONAL", "check_log", "dropout_jump", "sample_bounds", "sample_rate_hz"]
+__all__ = ["CheckedLog", "OPTIONAL", "accel_gain", "check_log", "dropout_jump", "elevation_gain", "sample_bounds",
+           "sample_rate_hz"]
 
 # columns an estimator uses when present (DESIGN section 4)
 OPTIONAL = ("clutch_engaged", "brake_pct", "grade_rad", "accel_mps2", "wind_mps", "pedal_pct", "elevation_m")
@@ -309,8 +311,9 @@ TORQUE_SHARE_MIN = 0.25
 # accelerometer / slope of the speed: outside this band the time stamps (or the accelerometer) are not SI
 ACCEL_RATIO_BAND = (0.5, 2.0)
 ACCEL_RATIO_BAND_NO_GRADE = (1.0 / 3.0, 3.0)
+ACCEL_SHORT_S = 60.0  # under this much moving time the wide band (_accel_matches_speed)
 ACCEL_SPREAD_MIN_MPS2 = 0.1  # below this std of the (smoothed) accelerometer the comparison is noise
-ACCEL_CORRELATION_MIN = 0.5  # below this correlation of the two, neither says anything about the other
+ACCEL_CORRELATION_MIN = 0.8  # below this correlation of the two, their noise sets the ratio: no verdict
 
 
 def _torque_matches_pedal(sig: dict[str, np.ndarray], vehicle: VehicleParams, name: str) -> None:
@@ -342,20 +345,21 @@ def _torque_matches_pedal(sig: dict[str, np.ndarray], vehicle: VehicleParams, na
             f"expected >= {TORQUE_SHARE_MIN:g}{hint}; expected N m")
 
 
-def _accel_matches_speed(sig: dict[str, np.ndarray], t: np.ndarray, name: str) -> None:
-    """The accelerometer reads the slope of the speed plus g sin(grade); a scaled clock or another unit
-    breaks that."""
+def accel_gain(sig: dict[str, np.ndarray], t: np.ndarray) -> tuple[float, int] | None:
+    """(gain, moving rows) of the accelerometer against the slope of the speed, less gravity where the grade
+    is logged - about 1 for a log in SI units - or None where the log cannot tell (too short, too little
+    driving or acceleration, the two not moving together)."""
     if not all(c in sig for c in ("accel_mps2", "speed_mps")):
-        return
+        return None
     graded = "grade_rad" in sig
     n = t.size
     k = max(1, int(round(0.5 * (n - 1) / max(t[-1] - t[0], 1e-12))))  # +-0.5 s at the logged rate
     if n < 2 * k + 20:
-        return
+        return None
     v = sig["speed_mps"]
     moving = v[k: n - k] > 2.0
     if moving.sum() < 20:
-        return  # too little driving to judge
+        return None  # too little driving to judge
     dv = (v[2 * k:] - v[: -2 * k]) / (t[2 * k:] - t[: -2 * k])
 
     def smoothed(a: np.ndarray) -> np.ndarray:
@@ -369,26 +373,46 @@ def _accel_matches_speed(sig: dict[str, np.ndarray], t: np.ndarray, name: str) -
     y = smoothed(sig["accel_mps2"])
     # either one varying is enough: an accelerometer logged in g varies ten times less than the speed's slope
     if max(np.std(x), np.std(y)) < ACCEL_SPREAD_MIN_MPS2:
-        return  # too little acceleration to judge
-    # the accelerometer regressed on the speed's slope (the quieter of the two, so its noise does not shrink
-    # the gain) and, when logged, on g sin(grade): a = gain dv/dt + gain_g g sin(grade); a log in g has both
-    # gains near 0.1, which subtracting g sin(grade) at gain 1 would hide behind the grade's variation
-    cols = [x, smoothed(G_MPS2 * np.sin(sig["grade_rad"]))] if graded else [x]
-    design = np.stack(cols, axis=1)
-    coef = np.linalg.lstsq(design, y, rcond=None)[0]
-    yy = float(np.dot(y, y))
-    explained = 1.0 - float(np.sum((y - design @ coef) ** 2)) / yy if yy > 0 else 0.0
-    if float(np.dot(x, x)) > 0 and yy > 0 and explained < ACCEL_CORRELATION_MIN ** 2:
-        return  # the two hardly move together (a quantised speed over too few samples): no verdict
-    gain = float(coef[0]) if float(np.dot(x, x)) > 0 else float("inf")
-    # without the grade the accelerometer also reads g sin(grade) unmodelled: a wider band
-    lo, hi = ACCEL_RATIO_BAND if graded else ACCEL_RATIO_BAND_NO_GRADE
+        return None  # too little acceleration to judge
+    # a = gain dv/dt + gain_g g sin(grade): with the grade logged, its part is taken out of both first
+    # (Frisch-Waugh), since a log in g has both gains near 0.1, which subtracting g sin(grade) at gain 1
+    # would hide behind the grade's variation
+    if graded:
+        z = smoothed(G_MPS2 * np.sin(sig["grade_rad"]))
+        zz = float(np.dot(z, z))
+        if zz > 0:
+            x, y = x - float(np.dot(x, z)) / zz * z, y - float(np.dot(y, z)) / zz * z
+    xx, yy = float(np.dot(x, x)), float(np.dot(y, y))
+    r = float(np.dot(x, y)) / math.sqrt(xx * yy) if xx > 0 and yy > 0 else 0.0
+    if xx > 0 and yy > 0 and r * r < ACCEL_CORRELATION_MIN ** 2:
+        return None  # the two hardly move together (a quantised speed over too few samples): no verdict
+    # the gain as the ratio of the spreads (reduced major axis), not the least-squares slope: both carry
+    # noise (the wheel speed its slip and quantum, the accelerometer vibration), which would pull a slope
+    # of one on the other towards 0 by the correlation - on a 10 s pedal step down to 0.49 (r = 0.70)
+    gain = math.copysign(math.sqrt(yy / xx), r) if xx > 0 else float("inf")
+    return gain, int(moving.sum())
+
+
+def _accel_matches_speed(sig: dict[str, np.ndarray], t: np.ndarray, name: str) -> None:
+    """The accelerometer reads the slope of the speed plus g sin(grade); a scaled clock or another unit
+    breaks that."""
+    found = accel_gain(sig, t)
+    if found is None:
+        return
+    gain, n_moving = found
+    graded = "grade_rad" in sig
+    moving_s = n_moving * (t[-1] - t[0]) / max(t.size - 1, 1)
+    # without the grade the accelerometer also reads g sin(grade) unmodelled, and over a short log a pedal
+    # step's slip transient moves the wheel speed's slope against the body's accelerometer (10 s steps of
+    # the estimator datasets: 0.61-1.73, benchmarks/log_check_datasets.py): the wider band
+    short = moving_s < ACCEL_SHORT_S
+    lo, hi = ACCEL_RATIO_BAND if graded and not short else ACCEL_RATIO_BAND_NO_GRADE
     if not lo <= gain <= hi:
         ratio = 1.0 / gain if gain != 0 else float("inf")  # 0 when the speed does not change
         hint = " (the accelerometer in g?)" if 7.0 <= ratio <= 13.0 else ""
         raise DataError(
             f"{name}: the slope of 'speed_mps' over 't_s' is {ratio:.3g} x 'accel_mps2'"
-            f"{' less gravity' if graded else ''} (over {int(moving.sum())} moving rows): expected about 1 "
+            f"{' less gravity' if graded else ''} (over {n_moving} moving rows): expected about 1 "
             f"({lo:.3g}..{hi:.3g}){hint}; is 't_s' in seconds, 'accel_mps2' in m/s^2, and is 'speed_mps' live "
             "(not stuck)?")
 
@@ -400,33 +424,43 @@ ELEVATION_CLIMB_MIN_M = 10.0  # below this range of the grade's climb the compar
 ELEVATION_CORRELATION_MIN = 0.5
 
 
-def _elevation_matches_grade(sig: dict[str, np.ndarray], t: np.ndarray, name: str) -> None:
-    """Over the distance driven, the elevation climbs by the integral of sin(grade): dz = sin(gamma) dx."""
+def elevation_gain(sig: dict[str, np.ndarray], t: np.ndarray) -> tuple[float, float] | None:
+    """(gain, climb range m) of the elevation against the climb the grade gives over the distance driven
+    (dz = sin(gamma) dx) - about 1 for metres and radians, positive uphill - or None where the log cannot
+    tell (under ELEVATION_CLIMB_MIN_M of climb, or the two not moving together)."""
     if not all(c in sig for c in ("elevation_m", "grade_rad", "speed_mps")):
-        return
+        return None
     v, z = sig["speed_mps"], sig["elevation_m"]
     # the climb the grade gives: z_grade(t) = int v sin(gamma) dt (trapezoidal, the log's own clock)
     rate_of_climb = v * np.sin(sig["grade_rad"])
     climb = np.r_[0.0, np.cumsum(0.5 * (rate_of_climb[1:] + rate_of_climb[:-1]) * np.diff(t))]
-    if np.ptp(climb) < ELEVATION_CLIMB_MIN_M:
-        return  # too little climbing to judge
+    span = float(np.ptp(climb))
+    if span < ELEVATION_CLIMB_MIN_M:
+        return None  # too little climbing to judge
     x, y = climb - climb.mean(), z - z.mean()
     xx, yy = float(np.dot(x, x)), float(np.dot(y, y))
     if yy == 0.0:
-        gain = 0.0  # an elevation that never changes while the grade climbs: a stuck channel or a flat map
-    else:
-        if float(np.dot(x, y)) ** 2 / (xx * yy) < ELEVATION_CORRELATION_MIN ** 2:
-            return  # the two hardly move together (a noisy GNSS height, another reference): no verdict
-        gain = float(np.dot(x, y)) / xx
+        return 0.0, span  # an elevation that never changes while the grade climbs: stuck, or a flat map
+    if float(np.dot(x, y)) ** 2 / (xx * yy) < ELEVATION_CORRELATION_MIN ** 2:
+        return None  # the two hardly move together (a noisy GNSS height, another reference): no verdict
+    return float(np.dot(x, y)) / xx, span
+
+
+def _elevation_matches_grade(sig: dict[str, np.ndarray], t: np.ndarray, name: str) -> None:
+    """Over the distance driven, the elevation climbs by the integral of sin(grade)."""
+    found = elevation_gain(sig, t)
+    if found is None:
+        return
+    gain, span = found
     lo, hi = ELEVATION_RATIO_BAND
     if not lo <= gain <= hi:
         hint = (" (the elevation in feet?)" if 2.8 <= gain <= 3.8 else
                 " (the grade's sign turned?)" if -hi <= gain <= -lo else
                 " (the elevation in mm or cm?)" if gain >= 50.0 else
-                " (a constant elevation: leave the column out where it is not measured)" if yy == 0.0 else "")
+                " (a constant elevation: leave the column out where it is not measured)" if gain == 0.0 else "")
         raise DataError(
             f"{name}: column 'elevation_m' changes {gain:.3g} x the climb that 'grade_rad' gives over the "
-            f"distance driven ({float(np.ptp(climb)):.0f} m of climb over {t.size} rows): expected about 1 "
+            f"distance driven ({span:.0f} m of climb over {t.size} rows): expected about 1 "
             f"({lo:g}..{hi:g}){hint}; expected metres and radians, positive uphill")
 
 
