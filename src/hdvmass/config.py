@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from hdvmass.errors import ConfigError
+from hdvmass.errors import ConfigError, require_number
 from hdvmass.physics.effects import Effects
 from hdvmass.physics.vehicle import VehicleParams
 from hdvmass.scenarios.catalogues import DatasetSpec, dataset_names, parse_spec
@@ -112,10 +112,7 @@ def generate_config(params: dict[str, Any]) -> GenerateConfig:
     sim = params["sim"]
     if not isinstance(sim, dict):
         raise ConfigError(f"sim = {sim!r}: expected a mapping with dt_s and n_jobs")
-    dt_s = sim.get("dt_s", 0.01)
-    if isinstance(dt_s, bool) or not isinstance(dt_s, (int, float)) or not 0 < dt_s <= 0.05:
-        raise ConfigError(f"sim.dt_s = {dt_s!r}: expected a number of seconds, 0 < dt_s <= 0.05")
-    dt_s = float(dt_s)
+    dt_s = require_number(sim.get("dt_s", 0.01), "sim.dt_s", 0.0, 0.05, "a number of seconds, 0 < dt_s <= 0.05")
     n_jobs = sim.get("n_jobs", 1)
     if isinstance(n_jobs, bool) or not isinstance(n_jobs, int) or n_jobs < 1:
         raise ConfigError(f"sim.n_jobs = {n_jobs!r}: expected an integer >= 1")

@@ -20,6 +20,14 @@ class DataError(HdvmassError, ValueError):
     """Input data (a log, a dataset) is malformed: names the column and row."""
 
 
+def require_number(value: object, key: str, lo: float, hi: float, expected: str) -> float:
+    """``value`` as a float when it is a number with lo < value <= hi (NaN never is), else a ConfigError
+    ``key = value: expected ...`` (a config file's true/false is not a number here)."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not lo < value <= hi:
+        raise ConfigError(f"{key} = {value!r}: expected {expected}")
+    return float(value)
+
+
 def format_validation_error(exc: ValidationError, prefix: str = "") -> str:
     """Turn pydantic's report into one line per bad key: key = value: expectation."""
     lines = []

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 from typing import Any
 
@@ -11,7 +12,7 @@ from tqdm import tqdm
 from hdvmass.config import GenerateConfig, generate_config
 from hdvmass.dataprep.derived import DEFAULT_WINDOW_S, DERIVED
 from hdvmass.dataprep.prepare import Criteria, minmax_stats, prepare_sequences, prepare_supervisor
-from hdvmass.errors import ConfigError
+from hdvmass.errors import ConfigError, require_number
 from hdvmass.io.parquet import read_dataset, scenario_table, write_dataset
 from hdvmass.scenarios.catalogues import BusSpec, CycleTestSpec, EstimatorSpec, SupervisorSpec
 from hdvmass.scenarios.generate import SIGNAL_COLUMNS
@@ -64,9 +65,7 @@ def _group_settings(pp: dict[str, Any], block: str) -> dict[str, Any]:
     if bad:
         raise ConfigError(f"{where}.features: unknown {bad}; expected some of {known}")
     for key in ("rate_hz", "sequence_s", "derived_window_s"):
-        v = group.get(key, DEFAULT_WINDOW_S)
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not v > 0:
-            raise ConfigError(f"{where}.{key} = {v!r}: expected a number > 0")
+        require_number(group.get(key, DEFAULT_WINDOW_S), f"{where}.{key}", 0.0, math.inf, "a number > 0")
     n = float(group["sequence_s"]) * float(group["rate_hz"])
     if abs(n - round(n)) > 1e-9 or round(n) < 2:
         raise ConfigError(f"{where}.sequence_s = {group['sequence_s']:g} at rate_hz = {group['rate_hz']:g}: gives "

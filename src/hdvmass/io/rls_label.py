@@ -13,7 +13,7 @@ from tqdm import tqdm
 from hdvmass.config import dataset_seed
 from hdvmass.dataprep.prepare import minmax_stats
 from hdvmass.dataprep.tables import to_wide
-from hdvmass.errors import ConfigError
+from hdvmass.errors import ConfigError, require_number
 from hdvmass.estimation.labelling import (VARIANTS, balanced_window_split, estimate_mass,
                                          estimate_mass_and_regressors, excitation_features, regressor_config,
                                          reliability_labels, rls_config)
@@ -26,10 +26,7 @@ LABELS = ("label", "label_gain_free")  # the thesis's label, and the one without
 
 
 def _number(rp: dict[str, Any], key: str, default: float, lo: float, hi: float, expected: str) -> float:
-    v = rp.get(key, default)
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not lo < v <= hi:
-        raise ConfigError(f"rls.{key} = {v!r}: expected {expected}")
-    return float(v)
+    return require_number(rp.get(key, default), f"rls.{key}", lo, hi, expected)
 
 
 def _names(rp: dict[str, Any], key: str, default: list[str]) -> list[str]:

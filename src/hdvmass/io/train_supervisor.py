@@ -19,7 +19,7 @@ import pyarrow.parquet as pq
 import torch
 
 from hdvmass.dataprep.tables import to_wide
-from hdvmass.errors import ConfigError
+from hdvmass.errors import ConfigError, require_number
 from hdvmass.estimation.labelling import estimate_mass_and_regressors, excitation_features
 from hdvmass.estimation.regressors import REQUIRED
 from hdvmass.estimation.supervised import average_samples, rls_started, supervised_estimate
@@ -202,9 +202,7 @@ def supervisor_settings(sp: Any) -> dict[str, Any]:
     for key, lo, hi, expected in (("rate_hz", 0.0, 1000.0, "a rate 0 < Hz <= 1000"),
                                   ("target_precision", 0.0, 1.0, "a precision 0 < p <= 1"),
                                   ("start_mass_kg", 0.0, 1e6, "a mass in kg > 0")):
-        v = sp[key]
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not lo < v <= hi:
-            raise ConfigError(f"supervisor.{key} = {v!r}: expected {expected}")
+        require_number(sp[key], f"supervisor.{key}", lo, hi, expected)
     for key in ("net", "train"):
         if not isinstance(sp[key], dict):
             raise ConfigError(f"supervisor.{key} = {sp[key]!r}: expected a mapping")
