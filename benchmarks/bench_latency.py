@@ -4,7 +4,8 @@ Pinned to one core (``sched_setaffinity``), one torch / ONNX Runtime thread.
 Measures, in microseconds per sample (mean over many calls, after warm-up):
 
 * ``RlsStream.update`` for every RLS variant (regressors, selection, RLS,
-  uncertainty: the whole sample), target <= 10 us, and with the pooled fit
+  uncertainty: the whole sample), target <= 10 us, on samples with their
+  time stamp too (``_timed``: the stream checks each step), with the pooled fit
   (``RlsSensorConfig.update = "pooled"``) on top of the sliding window, and
   with the slip correction (``RlsSensorConfig.slip_correction``);
 * one step of a 2 x 16 LSTM (the thesis estimator) at batch 1: the compiled
@@ -65,8 +66,9 @@ EST_FEATURES = ("speed_mps", "accel_from_speed_mps2", "engine_torque_nm", "engin
 SUP_FEATURES = ("speed_mps", "engine_speed_rpm", "engine_torque_nm", "accel_mps2", "mass_hat_kg")
 
 
-def _per_call_us(fn, args_list, repeat: int = 3) -> float:
-    """Best of ``repeat`` passes over ``args_list``: mean microseconds per call.
+def _per_call_us(fn, args_list, repeat: int = 3, reset=None) -> float:
+    """Best of ``repeat`` passes over ``args_list``: mean microseconds per call; ``reset`` (untimed) before
+    each pass, for samples whose time stamps must not go back between passes.
 
     The garbage collector is off while a pass runs, as in :mod:`timeit`: the
     benchmark holds a whole log as Python objects, and a full collection over
@@ -77,6 +79,8 @@ def _per_call_us(fn, args_list, repeat: int = 3) -> float:
     enabled = gc.isenabled()
     try:
         for _ in range(repeat):
+            if reset is not None:
+                reset()
             gc.collect()
             gc.disable()
             t0 = time.perf_counter()
@@ -149,6 +153,14 @@ def main(argv: list[str] | None = None) -> int:
             s.update(r)  # compile and warm up
         s.reset()
         res["stream_us_per_sample"][f"rls_{variant}"] = round(_per_call_us(s.update, rows[:50000]), 2)
+    # samples that carry their time stamp: the stream checks each step (hdvmass.sensor.sample_clock)
+    stamped = [{**r, "t_s": float(t)} for r, t in zip(rows, log.t_s)]
+    s = RlsStream(veh, 100.0, RlsSensorConfig())
+    for r in stamped[:2000]:
+        s.update(r)
+    s.reset()
+    res["stream_us_per_sample"]["rls_sliding_window_timed"] = round(_per_call_us(s.update, stamped[:50000],
+                                                                                  reset=s.reset), 2)
     # the pooled fit over the selection (RlsSensorConfig.update "pooled", the CLI's --update pooled)
     pooled_cfg = RlsSensorConfig(update="pooled", regressors=RegressorConfig(exclude_pedal_released=True))
     s = RlsStream(veh, 100.0, pooled_cfg, ("clutch_engaged", "brake_pct", "grade_rad", "pedal_pct"))
@@ -181,6 +193,9 @@ def main(argv: list[str] | None = None) -> int:
         sup_off.update(r)
     sup_off.reset()
     res["stream_us_per_sample"]["supervised_rls_100hz_offset"] = round(_per_call_us(sup_off.update, rows[:30000], 2), 2)
+    sup_off.reset()
+    res["stream_us_per_sample"]["supervised_rls_100hz_offset_timed"] = round(
+        _per_call_us(sup_off.update, stamped[:30000], 2, reset=sup_off.reset), 2)
     sup_slip = SupervisedRlsStream(veh, 100.0, sup_ck, SupervisorSettings(10.0, 0.5),
                                    replace(SUPERVISED_RLS, slip_correction=True))
     for r in rows[:2000]:

@@ -6,6 +6,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 import torch
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from hdvmass.dataprep.derived import source_columns
 from hdvmass.errors import ConfigError, DataError
@@ -402,3 +404,126 @@ def test_vahidi_sensor_recovers_the_mass_on_a_realistic_log(truck, mass_kg, seed
     log = check_log(df.drop(columns=[c for c in df.columns if c.startswith("true_")]), truck, rls_required(cfg))
     m_hat = float(rls_trace(log, truck, cfg).mass_kg[-1])
     assert abs(m_hat / (mass_kg * (1.0 + float(row["torque_gain_error"]))) - 1.0) < 0.04
+
+
+# --- time stamps (hdvmass.sensor.sample_clock) ------------------------------------------------------------
+
+def _streams(truck, sup, slip=False):
+    """An RLS, a supervised RLS and a learned stream (10 Hz network), each made afresh by the call."""
+    cfg = RlsSensorConfig(window_s=30.0, slip_correction=slip)
+    est = _estimator_ckpt(FEATURES, n_steps=40, rate_hz=10.0)
+    return {"rls": (lambda: RlsStream(truck, 100.0, cfg), 100.0),
+            "supervised-rls": (lambda: SupervisedRlsStream(truck, 100.0, sup, SupervisorSettings(10.0, 0.5), cfg,
+                                                           ("clutch_engaged", "brake_pct", "grade_rad",
+                                                            "accel_mps2")), 100.0),
+            "lstm": (lambda: LearnedStream(truck, est, LearnedSettings(n_steps=40, rate_hz=10.0, rel_std=0.03,
+                                                                       accel_min_mps2=-1.0, max_windows=3)), 10.0)}
+
+
+def _timed_rows(truck, log_9t, rate_hz, t0_s=0.0):
+    df = log_9t[0] if rate_hz == 100.0 else log_9t[0].iloc[::10].reset_index(drop=True)
+    log = check_log(df, truck, ["speed_mps", "engine_torque_nm", "engine_speed_rpm", "gear", "clutch_engaged",
+                                "brake_pct", "grade_rad", "accel_mps2", "pedal_pct"])
+    rows = _rows(log)
+    return rows, [{**r, "t_s": t0_s + t} for r, t in zip(rows, log.t_s)]
+
+
+@pytest.mark.parametrize("kind", ["rls", "supervised-rls", "lstm"])
+@pytest.mark.parametrize("slip", [False, True], ids=["plain", "slip"])
+def test_a_pause_in_the_time_stamps_is_the_gap_samples_it_skipped(truck, log_9t, mass_weighted_supervisor, kind,
+                                                                  slip):
+    """Samples missing from a timed stream are taken as gap samples: the estimate is the one a stream fed
+    NaN rows in their place gives, sample for sample; closing the pause up would differ."""
+    if slip and kind == "lstm":
+        pytest.skip("the learned stream has no slip correction")
+    make, rate = _streams(truck, mass_weighted_supervisor, slip)[kind]
+    rows, timed = _timed_rows(truck, log_9t, rate)
+    n = len(rows) * 3 // 4
+    # two pauses (0.05 s and 0.3 s at 100 Hz, 0.1 and 0.3 s at 10 Hz) where the estimate is moving
+    moving = np.flatnonzero(np.diff(run_stream(make(), rows[:n])[:, 0]) != 0)
+    a, b = moving[len(moving) // 3], moving[2 * len(moving) // 3]
+    pause = [a + i for i in range(max(1, int(rate // 20)))] + [b + i for i in range(3 * int(rate // 10))]
+    gap_rows = [{k: (math.nan if i in pause else v) for k, v in r.items()} for i, r in enumerate(rows[:n])]
+    kept = [i for i in range(n) if i not in pause]
+    want = run_stream(make(), gap_rows)[kept]
+    got = run_stream(make(), [timed[i] for i in kept])
+    np.testing.assert_array_equal(got, want)
+    assert not np.array_equal(run_stream(make(), [rows[i] for i in kept]), want)
+    # a stamp off by a fifth of a period and a float epoch clock read the same
+    jitter = np.random.default_rng(0).uniform(-0.2, 0.2, n) / rate
+    epoch = [{**timed[i], "t_s": 1.7e9 + timed[i]["t_s"] + jitter[i]} for i in kept]
+    np.testing.assert_array_equal(run_stream(make(), epoch), want)
+
+
+@pytest.mark.parametrize("kind", ["rls", "supervised-rls", "lstm"])
+def test_a_time_stamp_out_of_order_is_refused_and_changes_nothing(truck, log_9t, mass_weighted_supervisor, kind):
+    make, rate = _streams(truck, mass_weighted_supervisor)[kind]
+    _, timed = _timed_rows(truck, log_9t, rate)
+    n = len(timed) // 2
+    want = run_stream(make(), timed[:n + 200])
+    t = timed[n - 1]["t_s"]
+    period = 1.0 / rate
+    bad = {"goes back": t - 5 * period, "repeats": t, "faster than": t + 0.3 * period,
+           "expected a finite time stamp": math.nan}
+    for words, t_bad in [*bad.items(), ("expected a finite time stamp", "12.5"), ("expected a finite", None)]:
+        stream = make()
+        run_stream(stream, timed[:n])
+        with pytest.raises(DataError, match=f"'t_s' = .*{words}"):
+            stream.update({**timed[n], "t_s": t_bad})
+        # a pause before a value that is not a number: refused before the gap samples are fed
+        with pytest.raises(DataError, match="sample 'speed_mps' = 'fast': expected a number"):
+            stream.update({**timed[n], "t_s": t + 3 * period, "speed_mps": "fast"})
+        np.testing.assert_array_equal(np.vstack([want[:n], run_stream(stream, timed[n:n + 200])]), want)
+    stream = make()
+    run_stream(stream, timed[:10])
+    with pytest.raises(DataError, match="sample lacks 't_s', which the earlier samples carried"):
+        stream.update({k: v for k, v in timed[10].items() if k != "t_s"})
+    untimed = make()
+    untimed.update({k: v for k, v in timed[0].items() if k != "t_s"})
+    with pytest.raises(DataError, match="carries 't_s' = .* which the earlier samples did not"):
+        untimed.update(timed[1])
+    untimed.reset()   # starts afresh, with time stamps now
+    run_stream(untimed, timed[:10])
+
+
+def test_samples_at_another_rate_than_the_stream_s_are_refused(truck, log_9t, mass_weighted_supervisor):
+    """A network stream fed the log's 100 Hz samples (it runs at its own 10 Hz) is refused at the second
+    sample, not run as ten times slower driving; the 10 Hz samples fed to a 100 Hz RLS are gaps."""
+    make, _ = _streams(truck, mass_weighted_supervisor)["lstm"]
+    _, fast = _timed_rows(truck, log_9t, 100.0)
+    stream = make()
+    stream.update(fast[0])
+    with pytest.raises(DataError, match=r"steps 0\.01 s, faster than the stream's 0\.1 s .*at 10 Hz"):
+        stream.update(fast[1])
+    make_rls, _ = _streams(truck, mass_weighted_supervisor)["rls"]
+    _, slow = _timed_rows(truck, log_9t, 10.0)
+    out = run_stream(make_rls(), slow)
+    assert not out[:, 2].any() and np.all(out[:, 0] == out[0, 0])   # nothing usable: nine gaps in ten
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(steps=st.lists(st.tuples(st.sampled_from([1.0, 1.0, 1.0, 1.3, 2.0, 7.0, 0.0, -1.0, 0.2, math.nan, math.inf]),
+                                st.sampled_from([None, "speed_mps", "gear", "engine_torque_nm"]),
+                                st.sampled_from([math.nan, "x", None, -1e9, 0.0])),
+                      min_size=1, max_size=25))
+def test_a_timed_stream_refuses_or_masks_and_never_turns_nan(truck, log_9t, steps):
+    """Malformed time stamps and values thrown at a timed stream: each sample is refused with a DataError,
+    leaving the stream as a stream that never saw it, or taken (as a gap where it is one); never a
+    traceback of another kind and never a NaN estimate."""
+    cfg = RlsSensorConfig(window_s=30.0)
+    _, timed = _timed_rows(truck, log_9t, 100.0)
+    stream, shadow = RlsStream(truck, 100.0, cfg), RlsStream(truck, 100.0, cfg)
+    t, i = 0.0, 3000
+    for periods, col, value in steps:
+        t_next = t + periods * 0.01
+        sample = {**timed[i], "t_s": t_next}
+        if col is not None:
+            sample[col] = value
+        try:
+            est = stream.update(sample)
+        except DataError:
+            continue
+        assert est == shadow.update(sample) and np.isfinite(est[:2]).all()
+        t, i = t_next, i + 1
+    follow = [{**r, "t_s": t + 0.01 * (k + 1)} for k, r in enumerate(timed[i:i + 300])]
+    np.testing.assert_array_equal(run_stream(stream, follow), run_stream(shadow, follow))

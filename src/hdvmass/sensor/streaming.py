@@ -21,8 +21,13 @@ call's log check refuses a whole log for; a single sample cannot tell a
 wrong unit from a wrong value), a gear or clutch flag that is not whole,
 and a dropout of the speed or engine speed to exactly 0
 (:func:`hdvmass.sensor.log_check.dropout_jump`; the batch call masks the
-same samples). The samples come at the rate the stream was built for: a
-pause in the logging is a run of NaN samples, or a :meth:`reset`.
+same samples). The samples come at the rate the stream was built for. Samples
+may carry ``t_s``; then each must, and each step is checked
+(:class:`hdvmass.sensor.sample_clock.SampleClock`): a time stamp that goes
+back, repeats or comes faster than the rate is refused, leaving the stream as
+it was, and a pause in the logging (a step of two periods or more) is taken as
+the gap samples it skipped, as a run of NaN samples is. Without ``t_s`` a
+pause is a run of NaN samples, or a :meth:`reset`.
 
 Delay: after sample k the RLS has used the data up to k - h, h being half
 the derivative window (0.25 s at 100 Hz); see :mod:`hdvmass.sensor.batch`.
@@ -75,8 +80,28 @@ from hdvmass.sensor.config import OMEGA_PER_RPM, RlsSensorConfig
 from hdvmass.sensor.log_check import dropout_jump, sample_bounds
 from hdvmass.sensor.plausibility import SUPERVISED_MAX_REL_STD, inside_network_range, vehicle_mass_plausible
 from hdvmass.sensor.recurrent_step import RecurrentStep
+from hdvmass.sensor.sample_clock import SampleClock
 
 __all__ = ["Estimate", "LearnedStream", "RlsStream", "StreamingEstimator", "SupervisedRlsStream", "run_stream"]
+
+
+class _GapSample(Mapping[str, float]):
+    """A sample whose every channel is a gap (NaN): what a pause in the logging skipped."""
+
+    def __getitem__(self, key: str) -> float:
+        return math.nan
+
+    def __contains__(self, key: object) -> bool:
+        return True
+
+    def __iter__(self):
+        return iter(())
+
+    def __len__(self) -> int:
+        return 0
+
+
+_GAP = _GapSample()
 
 
 class Estimate(NamedTuple):
@@ -167,9 +192,11 @@ class RlsStream:
             self._lo[slot], self._hi[slot] = bounds[col][0] * scale, bounds[col][1] * scale
         self._drop = np.array([dropout_jump("speed_mps", rate_hz),
                                dropout_jump("engine_speed_rpm", rate_hz) * OMEGA_PER_RPM])
+        self.clock = SampleClock(self.rate_hz, "rls stream")
         self.reset()
 
     def reset(self) -> None:
+        self.clock.reset()
         self._raw[:] = 0.0
         self._ring[:] = 0.0
         K.init_state(self._st, self._cfg)
@@ -184,8 +211,9 @@ class RlsStream:
         self._last[K.R_CLUTCH] = 1.0
         self._started = False
 
-    # the channels of the raw sample vector, in kernel order
-    def _fill(self, sample: Mapping[str, float]) -> None:
+    # the channels of the raw sample vector, in kernel order; refuses a value that is not a number before
+    # anything but this scratch vector has changed
+    def _read(self, sample: Mapping[str, float]) -> None:
         s = self._sample
         try:
             s[K.R_SPEED] = sample["speed_mps"]
@@ -209,12 +237,22 @@ class RlsStream:
             for key, slot, default in self._SLOTS:
                 s[slot] = _value(sample, key) if key in self.required or self._has.get(key, False) else default
             s[K.R_OMEGA] *= OMEGA_PER_RPM
-        # a gap (NaN, outside the physical range, a dropout to 0): the last good value stands in, and the
-        # sample is flagged unusable
-        K.guard_sample(s, self._last, self._lo, self._hi, self._drop)
 
     def update(self, sample: Mapping[str, float]) -> Estimate:
-        self._fill(sample)
+        skipped = self.clock.skipped(sample)
+        if skipped:
+            self._read(sample)   # refused here, before the gap samples move the state
+            for _ in range(skipped):
+                self._one(_GAP)
+        est = self._one(sample)
+        self.clock.commit()
+        return est
+
+    def _one(self, sample: Mapping[str, float]) -> Estimate:
+        self._read(sample)
+        # a gap (NaN, outside the physical range, a dropout to 0): the last good value stands in, and the
+        # sample is flagged unusable
+        K.guard_sample(self._sample, self._last, self._lo, self._hi, self._drop)
         if self.slip_correction:
             m, std, _, rel = K.slip_step(*self._plain, self._st, self._raw, self._ring, *self._slip, self._cfg,
                                          self._tab, self._coef, self._sample)
@@ -224,8 +262,9 @@ class RlsStream:
         return Estimate(m, std, bool(rel and vehicle_mass_plausible(m, self.vehicle)))
 
     def update_detail(self, sample: Mapping[str, float]) -> tuple[Estimate, float, bool]:
-        """As :meth:`update`, plus (mass of the last regressor sample, whether that sample was used)."""
-        est = self.update(sample)
+        """As :meth:`update` without the time stamps' check (the caller keeps the time), plus (mass of the
+        last regressor sample, whether that sample was used)."""
+        est = self._one(sample)
         return est, est.mass_kg, bool(self._st[K.S_LAST_USABLE])
 
 
@@ -286,9 +325,11 @@ class SupervisedRlsStream:
         self._excitation = any(f in RLS_DERIVED_INPUTS and f != "mass_hat_kg" for f in self.features)
         self._n_info = int(round(config.window_s * rate_hz))
         self._lag = max(1, int(round(rate_hz)))
+        self.clock = SampleClock(rate_hz, "supervised-rls stream")
         self.reset()
 
     def reset(self) -> None:
+        self.clock.reset()
         self.rls.reset()
         if self.rls_seen is not None:
             self.rls_seen.reset()
@@ -324,6 +365,18 @@ class SupervisedRlsStream:
         return {"excitation_db": 10.0 * math.log10(max(self._info, 1.0)), "mass_hat_rate_pct_per_s": rate}
 
     def update(self, sample: Mapping[str, float]) -> Estimate:
+        skipped = self.clock.skipped(sample)
+        if skipped:
+            for rls in (self.rls, self.rls_seen):
+                if rls is not None:
+                    rls._read(sample)   # refused here, before the gap samples move the state
+            for _ in range(skipped):
+                self._one(_GAP)
+        est = self._one(sample)
+        self.clock.commit()
+        return est
+
+    def _one(self, sample: Mapping[str, float]) -> Estimate:
         est, m_j, used = self.rls.update_detail(sample)
         seen = self.rls
         if self.rls_seen is not None:
@@ -430,9 +483,11 @@ class LearnedStream:
         bounds = sample_bounds(vehicle)
         self._bounds = [bounds.get(src, (-math.inf, math.inf)) for src in self._sources]
         self._drop = [dropout_jump(src, settings.rate_hz) for src in self._sources]
+        self.clock = SampleClock(settings.rate_hz, "lstm stream")
         self.reset()
 
     def reset(self) -> None:
+        self.clock.reset()
         for slope in self._slopes.values():
             slope.reset()
         self._state = self.net.zero_state(self.n_rows)
@@ -452,16 +507,28 @@ class LearnedStream:
         self.last_window_kg = float("nan")
         self._last_raw = [0.0] * len(self._sources)   # the last good value of each source, to stand in for a gap
 
-    def _ok(self, sample: Mapping[str, float], speed: float) -> bool:
+    _Criteria = tuple[float | None, float | None, float | None]
+
+    def _read(self, sample: Mapping[str, float]) -> tuple[list[float], _Criteria]:
+        # the sources and the criteria's signals (gear, clutch, brake; None where not logged or not a
+        # criterion), read before anything changes, so that a value that is not a number is refused cleanly
+        raw = [_value(sample, f) for f in self._sources]
+        gear = _value(sample, "gear") if self._gear is not None else None
+        clutch = _value(sample, "clutch_engaged") if self._crit_clutch and "clutch_engaged" in sample else None
+        brake = _value(sample, "brake_pct") if self._crit_brake and "brake_pct" in sample else None
+        return raw, (gear, clutch, brake)
+
+    def _ok(self, criteria: _Criteria, speed: float) -> bool:
         # the selection criteria; a gap (NaN, None) in any of their signals fails them
+        gear, clutch, brake = criteria
         v_kph = speed * 3.6
         ok = self._band[0] <= v_kph <= self._band[1]
-        if self._gear is not None:
-            ok = ok and _value(sample, "gear") == self._gear
-        if self._crit_clutch and "clutch_engaged" in sample:
-            ok = ok and _value(sample, "clutch_engaged") == 1.0
-        if self._crit_brake and "brake_pct" in sample:
-            ok = ok and _value(sample, "brake_pct") <= 0.0
+        if gear is not None:
+            ok = ok and gear == self._gear
+        if clutch is not None:
+            ok = ok and clutch == 1.0
+        if brake is not None:
+            ok = ok and brake <= 0.0
         return ok
 
     def _onset(self) -> bool:
@@ -472,7 +539,16 @@ class LearnedStream:
         return all(abs(p[i + 1] - p[i]) < step for i in range(len(p) - 2))
 
     def update(self, sample: Mapping[str, float]) -> Estimate:
-        raw = [_value(sample, f) for f in self._sources]
+        skipped = self.clock.skipped(sample)
+        read = self._read(sample)   # refused here, before the gap samples move the state
+        for _ in range(skipped):
+            self._one(self._read(_GAP))
+        est = self._one(read)
+        self.clock.commit()
+        return est
+
+    def _one(self, read: tuple[list[float], _Criteria]) -> Estimate:
+        raw, criteria = read
         finite = True
         for i, value in enumerate(raw):
             lo, hi = self._bounds[i]
@@ -488,7 +564,7 @@ class LearnedStream:
             finite = False
             x = np.nan_to_num(x)
         speed = float(x[self._i_speed])
-        ok = finite and (not self.settings.require_criteria or self._ok(sample, speed))
+        ok = finite and (not self.settings.require_criteria or self._ok(criteria, speed))
         n, k = self.settings.n_steps, self._k
         if self.rolling:
             # row p restarts at samples k = p hop (mod n_rows hop)
