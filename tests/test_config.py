@@ -115,8 +115,12 @@ def _leaves(tree):
 COMPOSE_REFUSALS = [
     ("profile=nosuch", "Could not find 'profile/nosuch'; Available options in 'profile': quick, smoke, thesis"),
     ("train_estimator.truck.cel=gru", "Key 'cel' is not in struct (a key that is not in conf/ is added with +key"),
-    ("train_estimator.truck.cell=rnn", "NetConfig.cell = 'rnn' is invalid"),
-    ("train_estimator.truck.lr_initial=abc", "TrainConfig.lr_initial = 'abc' is invalid"),
+    ("train_estimator.truck.cell=rnn", "train_estimator.truck.cell = 'rnn' is invalid"),
+    ("train_estimator.bus.lr_initial=abc", "train_estimator.bus.lr_initial = 'abc' is invalid"),
+    # a key shared by every network is named as it is written, not under the block it was copied into
+    ("train_estimator.n_threads=0", "error: train_estimator.n_threads = 0 is invalid: must be an integer >= 1"),
+    ("train_estimator.calibration.coverage=2", "error: train_estimator.calibration.coverage = 2: expected a probability"),
+    ("train_estimator.calibration.k_std=true", "error: train_estimator.calibration.k_std = True: expected a number"),
     ("datasets.bus_test.sample_rate_hz=30", "datasets.bus_test.sample_rate_hz = 30: must divide the simulator's 100 Hz"),
     ("datasets.bus_test.masses_kg=[]", "datasets.bus_test.masses_kg = []: expected a non-empty list"),
     ("sim.dt_s=abc", "sim.dt_s = 'abc': expected a number of seconds"),

@@ -459,3 +459,23 @@ def test_a_sequence_that_does_not_divide_the_windows_names_the_key(prepared):
     (spec,) = estimator_specs(p)
     with pytest.raises(ConfigError, match=r"train_estimator.bus.rate_hz = 10.*2 Hz"):
         train_network(spec, prepared, None, tracking=None)
+
+
+def test_a_run_of_some_networks_keeps_the_others_figures():
+    """train_estimator.networks=[N1] run by hand: the report keeps N2-N4 and the bus where their checkpoints
+    are still there and the previous report is of the same profile; it never keeps a network it retrained,
+    one whose checkpoint is gone (dvc repro removes the stage's outputs first), or another profile's."""
+    from hdvmass.io.train_estimator import merge_report
+
+    previous = {"profile": "thesis", "trained": ["N1", "N2", "bus"],
+                "networks": {"N1": {"val_mape_pct": 2.0}, "N2": {"val_mape_pct": 3.0}, "bus": {"val_mape_pct": 4.0}}}
+    run = {"profile": "thesis", "trained": ["N1"], "networks": {"N1": {"val_mape_pct": 1.5}}}
+    merged = merge_report(previous, run, kept=lambda name: True)
+    assert merged["networks"] == {"N1": {"val_mape_pct": 1.5}, "N2": {"val_mape_pct": 3.0}, "bus": {"val_mape_pct": 4.0}}
+    assert list(merged["networks"]) == ["N1", "N2", "bus"] and merged["trained"] == ["N1"]
+    assert merge_report(previous, run, kept=lambda name: name != "N2")["networks"].keys() == {"N1", "bus"}
+    assert merge_report({**previous, "profile": "quick"}, run, kept=lambda name: True) == run
+    assert merge_report(None, run, kept=lambda name: True) == run
+    # the order is training order however the runs came: N<i> ascending (N10 after N2), then the bus
+    later = {"profile": "thesis", "trained": ["N10", "bus"], "networks": {"bus": {}, "N10": {}}}
+    assert list(merge_report(previous, later, kept=lambda name: True)["networks"]) == ["N1", "N2", "N10", "bus"]

@@ -25,7 +25,7 @@ import multiprocessing
 import os
 import tempfile
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -36,7 +36,7 @@ import numpy as np
 from hdvmass.dataprep.derived import DEFAULT_WINDOW_S
 from hdvmass.io.atomic import atomic_save
 from hdvmass.errors import ConfigError, DataError
-from hdvmass.learning.estimator_config import EstimatorSpec, estimator_specs
+from hdvmass.learning.estimator_config import BUS_NETWORK, EstimatorSpec, estimator_specs
 
 __all__ = [
     "CalibrationJob",
@@ -380,12 +380,41 @@ def train_all(
         "profile": profile,
         "n_jobs": n_jobs,
         "wall_s": wall_s,
+        "trained": [s.name for s in specs],
         "networks": {s.name: results[s.name] for s in specs},
     }
     metrics_path = Path(metrics_path)
-    metrics_path.parent.mkdir(parents=True, exist_ok=True)
-    metrics_path.write_text(json.dumps(report, indent=1) + "\n")
+    report = merge_report(_previous_report(metrics_path), report,
+                          kept=lambda name: checkpoint_path(model_dir, name).exists())
+    atomic_save(metrics_path, lambda tmp: Path(tmp).write_text(json.dumps(report, indent=1) + "\n"))
     return report
+
+
+def _previous_report(path: Path) -> Mapping[str, Any] | None:
+    # an unreadable or foreign file is replaced, as any stage output is; it has no networks to keep
+    try:
+        previous = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, ValueError):
+        return None
+    return previous if isinstance(previous, Mapping) else None
+
+
+def merge_report(previous: Mapping[str, Any] | None, report: dict[str, Any],
+                 kept: Callable[[str], bool]) -> dict[str, Any]:
+    """``report`` of this run, with the networks of ``previous`` that this run did not train.
+
+    A run of some networks (``train_estimator.networks=[N1]``, by hand) keeps the figures of the others
+    whose checkpoints are still there (``kept``) when ``previous`` is of the same profile; under ``dvc
+    repro`` the stage's outputs are removed before it runs, so nothing is kept there. The networks come
+    in training order (N<i> ascending, then bus)."""
+    nets = dict(report["networks"])
+    if previous is not None and previous.get("profile") == report["profile"] \
+            and isinstance(previous.get("networks"), Mapping):
+        for name, figures in previous["networks"].items():
+            if name not in nets and kept(str(name)):
+                nets[str(name)] = figures
+    order = sorted(nets, key=lambda n: (1, 0) if n == BUS_NETWORK else (0, int(n[1:]) if n[1:].isdigit() else 0))
+    return {**report, "networks": {n: nets[n] for n in order}}
 
 
 # ---------------------------------------------------------------------------

@@ -117,6 +117,19 @@ def _mapping(value: Any, where: str) -> Mapping[str, Any]:
     return value
 
 
+def _named(exc: ConfigError, where: str) -> ConfigError:
+    """The dataclass's error ("TrainConfig.n_threads = 0 is invalid ...") under the key the user writes:
+    ``where.key`` for a block's key, the stage's ``train_estimator.key`` for a shared one."""
+    msg = str(exc)
+    for cls in ("NetConfig.", "TrainConfig."):
+        if msg.startswith(cls):
+            rest = msg[len(cls):]
+            key = rest.split(" ", 1)[0]
+            owner = where.rsplit(".", 1)[0] if key in _SHARED_TRAIN_KEYS else where
+            return ConfigError(f"{owner}.{rest}")
+    return ConfigError(f"{where}: {msg}")
+
+
 def spec_from_block(
     name: str,
     vehicle: str,
@@ -142,7 +155,7 @@ def spec_from_block(
         net = NetConfig(**net_kw, n_inputs=len(features))
         train = TrainConfig(**train_kw)
     except ConfigError as exc:
-        raise ConfigError(f"{where}: {exc}") from None
+        raise _named(exc, where) from None
     return EstimatorSpec(
         name=name,
         vehicle=vehicle,

@@ -9,13 +9,15 @@ errors against the true mass set the std model.
 
 from __future__ import annotations
 
+import math
+
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from hdvmass.errors import ConfigError, DataError
+from hdvmass.errors import ConfigError, DataError, require_number
 from hdvmass.learning.checkpoint import Checkpoint
 from hdvmass.physics.effects import Effects
 from hdvmass.physics.vehicle import VehicleParams
@@ -35,13 +37,18 @@ class CalibrationDesign:
     k_std: float = 2.0
 
     def __post_init__(self) -> None:
+        where = "train_estimator.calibration"
         if isinstance(self.n_logs, bool) or not isinstance(self.n_logs, int) or self.n_logs < 1:
-            raise ConfigError(f"train_estimator.calibration.n_logs = {self.n_logs!r}: expected an integer >= 1")
-        if not self.duration_s > 0:
-            raise ConfigError(f"train_estimator.calibration.duration_s = {self.duration_s!r}: expected > 0 s")
-        if not 0 < self.coverage < 1 or not self.k_std > 0:
-            raise ConfigError(f"train_estimator.calibration: coverage = {self.coverage!r}, k_std = {self.k_std!r};"
-                              " expected 0 < coverage < 1 and k_std > 0")
+            raise ConfigError(f"{where}.n_logs = {self.n_logs!r}: expected an integer >= 1")
+        # each value named by its own key, a number in its range (a float, whatever YAML read it as)
+        object.__setattr__(self, "duration_s", require_number(self.duration_s, f"{where}.duration_s", 0.0,
+                                                              math.inf, "a number of seconds > 0"))
+        coverage = require_number(self.coverage, f"{where}.coverage", 0.0, 1.0, "a probability in (0, 1)")
+        if coverage == 1.0:
+            raise ConfigError(f"{where}.coverage = {self.coverage!r}: expected a probability in (0, 1)")
+        object.__setattr__(self, "coverage", coverage)
+        object.__setattr__(self, "k_std", require_number(self.k_std, f"{where}.k_std", 0.0, math.inf,
+                                                         "a number of standard deviations > 0"))
 
     @classmethod
     def from_params(cls, raw: Mapping[str, Any]) -> CalibrationDesign:
@@ -49,10 +56,7 @@ class CalibrationDesign:
         if unknown:
             raise ConfigError(f"train_estimator.calibration: unknown key(s) {unknown}, expected some of "
                               f"{list(cls.__dataclass_fields__)}")
-        try:
-            return cls(**{k: (v if k == "n_logs" else float(v)) for k, v in raw.items()})
-        except (TypeError, ValueError) as exc:
-            raise ConfigError(f"train_estimator.calibration = {dict(raw)}: {exc}") from None
+        return cls(**raw)
 
 
 def calibrate_estimator(ckpt: Checkpoint, vehicle: VehicleParams, effects: Effects, catalogue: CatalogueSpec,
