@@ -13,6 +13,7 @@ stages:
       - src/hdvmass/physics
       - src/hdvmass/scenarios
       - src/hdvmass/io/__init__.py
+      - src/hdvmass/io/atomic.py
       - src/hdvmass/io/generate.py
       - src/hdvmass/io/parquet.py
     params:
@@ -35,6 +36,7 @@ stages:
       - src/hdvmass/scenarios
       - src/hdvmass/dataprep
       - src/hdvmass/io/__init__.py
+      - src/hdvmass/io/atomic.py
       - src/hdvmass/io/parquet.py
       - src/hdvmass/io/preprocess.py
     params:
@@ -94,6 +96,7 @@ stages:
       - src/hdvmass/evaluation/__init__.py
       - src/hdvmass/evaluation/figures.py
       - src/hdvmass/io/__init__.py
+      - src/hdvmass/io/atomic.py
       - src/hdvmass/io/parquet.py
       - src/hdvmass/io/preprocess.py
       - src/hdvmass/io/json_safe.py

@@ -119,3 +119,30 @@ def test_bad_logs_name_column_and_row(mutate, pattern):
     validate_log(good_log(), ["speed_mps", "engine_torque_nm"], 10.0)
     with pytest.raises(DataError, match=pattern):
         validate_log(mutate(good_log()), ["speed_mps", "engine_torque_nm"], 10.0)
+
+
+def test_a_refused_dataset_leaves_every_prepared_file_as_it_was(pipeline, tmp_path):
+    """preprocess puts its datasets in place together: a raw file that cannot be read, the last of ten,
+    stops the stage with the earlier nine prepared but not yet in place, so every file there stays as it
+    was and no staged file is left behind."""
+    import shutil
+
+    from hdvmass.io.preprocess import preprocess_all
+
+    p, root, _ = pipeline
+    raw, out = tmp_path / "raw", tmp_path / "prepared"
+    shutil.copytree(root / "raw", raw)
+    (raw / "bus_test.parquet").write_bytes(b"not a parquet file")
+    out.mkdir()
+    for f in (root / "prepared").iterdir():
+        (out / f.name).write_text("previous\n")
+    before = sorted(f.name for f in out.iterdir())
+    with pytest.raises(DataError, match="bus_test.parquet"):
+        preprocess_all(p, raw, out)
+    assert sorted(f.name for f in out.iterdir()) == before
+    assert all(f.read_text() == "previous\n" for f in out.iterdir())
+    # and from the mended raw files, every dataset is written, none staged
+    shutil.copy(root / "raw" / "bus_test.parquet", raw / "bus_test.parquet")
+    preprocess_all(p, raw, out)
+    assert sorted(f.name for f in out.iterdir()) == before
+    assert read_dataset(out / "bus_test.parquet")[0].equals(read_dataset(root / "prepared" / "bus_test.parquet")[0])

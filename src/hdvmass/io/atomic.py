@@ -1,7 +1,9 @@
 """Atomic file writes: a temporary file beside the target, renamed over it once complete.
 
 A failed or interrupted write leaves the previous file (or none) in place,
-never a truncated one.
+never a truncated one. :class:`StagedOutputs` does the same for the files
+of one stage together: a stage that fails on its third dataset leaves the
+first two as they were, not new beside old.
 """
 
 from __future__ import annotations
@@ -11,6 +13,7 @@ import stat
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
+from types import TracebackType
 
 
 def atomic_save(path: str | os.PathLike[str], save: Callable[[str], object]) -> Path:
@@ -51,3 +54,38 @@ def write_text_output(path: str | os.PathLike[str], text: str, option: str = "--
     except OSError as exc:
         raise ConfigError(f"{option} {path}: could not write ({exc.strerror}); an existing file there is "
                           "unchanged") from None
+
+
+class StagedOutputs:
+    """The output files of one stage, put in place together.
+
+    ``path(target)`` names a hidden file beside ``target`` to write instead
+    (``.<name>.staged``); leaving the ``with`` block without an error renames
+    every staged file over its target, and an error on the way removes them
+    all, leaving every target as it was. The renames are not one atomic step,
+    but each is, and none of them depends on the input."""
+
+    def __init__(self) -> None:
+        self._staged: dict[Path, Path] = {}
+
+    def path(self, target: str | os.PathLike[str]) -> Path:
+        target = Path(target)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        staged = target.parent / f".{target.name}.staged"
+        self._staged[target] = staged
+        return staged
+
+    def __enter__(self) -> StagedOutputs:
+        return self
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        try:
+            if exc_type is None:
+                for target, staged in self._staged.items():
+                    if staged.exists():
+                        os.replace(staged, target)
+        finally:
+            for staged in self._staged.values():
+                if staged.exists():
+                    staged.unlink()

@@ -11,6 +11,7 @@ from tqdm import tqdm
 
 from hdvmass.config import GenerateConfig, dataset_seed
 from hdvmass.errors import ConfigError
+from hdvmass.io.atomic import StagedOutputs
 from hdvmass.io.parquet import write_dataset
 from hdvmass.scenarios import generate as gen
 from hdvmass.scenarios.catalogues import build_catalogue
@@ -40,12 +41,16 @@ def generate_all(cfg: GenerateConfig, out_dir: Path, only: list[str] | None = No
     # longest first, so two workers finish together
     plans.sort(key=lambda p: -p.n_steps_total)
     jobs = min(cfg.n_jobs, len(plans))
-    results = Parallel(n_jobs=jobs, backend="loky")(
-        delayed(_write_one)(p, out_dir, cfg.seed, position=i % jobs) for i, p in enumerate(plans))
+    # every dataset in place together: a run that fails on the way leaves all of them as they were
+    with StagedOutputs() as staged:
+        targets = [staged.path(out_dir / f"{p.catalogue.name}.parquet") for p in plans]
+        results = Parallel(n_jobs=jobs, backend="loky")(
+            delayed(_write_one)(p, target, cfg.seed, position=i % jobs)
+            for i, (p, target) in enumerate(zip(plans, targets)))
     return dict(results)
 
 
-def _write_one(plan: gen.Plan, out_dir: Path, seed: int, position: int) -> tuple[str, float]:
+def _write_one(plan: gen.Plan, target: Path, seed: int, position: int) -> tuple[str, float]:
     cat = plan.catalogue
     t0 = time.perf_counter()
     bar = tqdm(total=plan.n_steps_total, desc=f"generate {cat.name}", unit="step", unit_scale=True,
@@ -68,7 +73,7 @@ def _write_one(plan: gen.Plan, out_dir: Path, seed: int, position: int) -> tuple
         "sample_rate_hz": cat.spec.sample_rate_hz,
         "scenarios": plan.scenario_table.to_dict(orient="records"),
     }
-    write_dataset(out_dir / f"{cat.name}.parquet", gen.run(plan, progress), metadata)
+    write_dataset(target, gen.run(plan, progress), metadata, shown_as=target.parent / f"{cat.name}.parquet")
     bar.update(plan.n_steps_total - counter["k"])
     bar.close()
     return cat.name, time.perf_counter() - t0

@@ -23,9 +23,12 @@ METADATA_KEY = b"hdvmass"
 SCHEMA_VERSION = 1
 
 
-def write_dataset(path: str | Path, chunks: Iterable[pd.DataFrame], metadata: dict[str, Any]) -> int:
-    """Write ``chunks`` (same columns) as one Parquet file; returns the row count."""
+def write_dataset(path: str | Path, chunks: Iterable[pd.DataFrame], metadata: dict[str, Any],
+                  shown_as: str | Path | None = None) -> int:
+    """Write ``chunks`` (same columns) as one Parquet file; returns the row count. ``shown_as``: the name
+    errors give the file (its target, where ``path`` is a staged file, :class:`hdvmass.io.atomic.StagedOutputs`)."""
     path = Path(path)
+    shown = path if shown_as is None else shown_as
     path.parent.mkdir(parents=True, exist_ok=True)
     meta = {METADATA_KEY: json.dumps({"schema_version": SCHEMA_VERSION, **metadata}, default=_json_default)}
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
@@ -43,7 +46,7 @@ def write_dataset(path: str | Path, chunks: Iterable[pd.DataFrame], metadata: di
             writer.write_table(table.cast(writer.schema))
             rows += table.num_rows
         if writer is None:
-            raise DataError(f"{path}: no data to write (the dataset has no scenarios)")
+            raise DataError(f"{shown}: no data to write (the dataset has no scenarios)")
         writer.close()
         writer = None
         os.chmod(tmp, 0o644)  # mkstemp creates 0600; datasets are shared read-only
@@ -56,19 +59,35 @@ def write_dataset(path: str | Path, chunks: Iterable[pd.DataFrame], metadata: di
     return rows
 
 
+def _unreadable(path: Path, exc: Exception) -> DataError:
+    return DataError(f"{path}: cannot be read as a Parquet dataset ({type(exc).__name__}: {exc}); expected a file "
+                     "the generate or preprocess stage wrote (rerun the stage that writes it)")
+
+
 def read_metadata(path: str | Path) -> dict[str, Any]:
     path = Path(path)
     if not path.exists():
         raise DataError(f"{path}: no such dataset file")
-    raw = pq.read_schema(path).metadata or {}
+    if not path.is_file():
+        raise DataError(f"{path}: is a folder; expected a dataset file")
+    try:
+        raw = pq.read_schema(path).metadata or {}
+    except (pa.ArrowException, OSError) as exc:
+        raise _unreadable(path, exc) from None
     if METADATA_KEY not in raw:
         raise DataError(f"{path}: not an hdvmass dataset (no '{METADATA_KEY.decode()}' metadata)")
-    return json.loads(raw[METADATA_KEY])
+    try:
+        return json.loads(raw[METADATA_KEY])
+    except ValueError as exc:
+        raise _unreadable(path, exc) from None
 
 
 def read_dataset(path: str | Path, columns: list[str] | None = None) -> tuple[pd.DataFrame, dict[str, Any]]:
     meta = read_metadata(path)
-    return pd.read_parquet(path, columns=columns), meta
+    try:
+        return pd.read_parquet(path, columns=columns), meta
+    except (pa.ArrowException, OSError) as exc:
+        raise _unreadable(Path(path), exc) from None
 
 
 def scenario_table(meta: dict[str, Any]) -> pd.DataFrame:

@@ -13,6 +13,7 @@ from hdvmass.config import GenerateConfig, generate_config
 from hdvmass.dataprep.derived import DEFAULT_WINDOW_S, DERIVED
 from hdvmass.dataprep.prepare import Criteria, minmax_stats, prepare_sequences, prepare_supervisor
 from hdvmass.errors import ConfigError, require_number
+from hdvmass.io.atomic import StagedOutputs
 from hdvmass.io.parquet import read_dataset, scenario_table, write_dataset
 from hdvmass.scenarios.catalogues import BusSpec, CycleTestSpec, EstimatorSpec, SupervisorSpec
 from hdvmass.scenarios.generate import SIGNAL_COLUMNS
@@ -92,6 +93,13 @@ def preprocess_settings(params: dict[str, Any]) -> tuple[GenerateConfig, dict[st
 
 def preprocess_all(params: dict[str, Any], raw_dir: Path, out_dir: Path) -> dict[str, int]:
     cfg, pp, criteria = preprocess_settings(params)
+    # every dataset in place together: one refused on the way leaves all of them as they were
+    with StagedOutputs() as staged:
+        return _preprocess_each(cfg, pp, criteria, raw_dir, out_dir, staged)
+
+
+def _preprocess_each(cfg: GenerateConfig, pp: dict[str, Any], criteria: Criteria, raw_dir: Path, out_dir: Path,
+                     staged: StagedOutputs) -> dict[str, int]:
     counts: dict[str, int] = {}
     for name, key in tqdm(cfg.outputs(), desc="preprocess", unit="dataset"):
         spec = cfg.datasets[key]
@@ -127,8 +135,8 @@ def preprocess_all(params: dict[str, Any], raw_dir: Path, out_dir: Path) -> dict
                         derived_window_s=derived_s)
             if (out["split"] == "train").any():
                 stats = minmax_stats(out, features)
-                (out_dir / f"{name}.norm.json").parent.mkdir(parents=True, exist_ok=True)
-                (out_dir / f"{name}.norm.json").write_text(json.dumps(stats, indent=1) + "\n")
+                staged.path(out_dir / f"{name}.norm.json").write_text(json.dumps(stats, indent=1) + "\n")
                 prov["normalisation"] = stats
-        counts[name] = write_dataset(out_dir / f"{name}.parquet", [out], prov)
+        target = out_dir / f"{name}.parquet"
+        counts[name] = write_dataset(staged.path(target), [out], prov, shown_as=target)
     return counts
