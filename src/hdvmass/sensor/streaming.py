@@ -143,7 +143,29 @@ def _check_model(ckpt: Checkpoint, kind: str, vehicle: VehicleParams, what: str)
         raise ConfigError(f"{what}: the {kind} was trained for vehicle {ckpt.vehicle!r}, not {vehicle.name!r}")
 
 
-class RlsStream:
+class _ClockedStream:
+    """``update`` for a stream with a :class:`SampleClock`: the samples a pause skipped are fed as gap
+    samples before the sample; ``_refuse(sample)`` raises for a value that is not a number before they are,
+    and ``_one(sample)`` takes one sample."""
+
+    clock: SampleClock
+
+    def _refuse(self, sample: Mapping[str, float]) -> None: ...
+
+    def _one(self, sample: Mapping[str, float]) -> Estimate: ...
+
+    def update(self, sample: Mapping[str, float]) -> Estimate:
+        skipped = self.clock.skipped(sample)
+        if skipped:
+            self._refuse(sample)   # before the gap samples move the state
+            for _ in range(skipped):
+                self._one(_GAP)
+        est = self._one(sample)
+        self.clock.commit()
+        return est
+
+
+class RlsStream(_ClockedStream):
     """The RLS virtual sensor, one sample at a time.
 
     ``channels``: the optional columns the samples carry (clutch_engaged,
@@ -238,15 +260,8 @@ class RlsStream:
                 s[slot] = _value(sample, key) if key in self.required or self._has.get(key, False) else default
             s[K.R_OMEGA] *= OMEGA_PER_RPM
 
-    def update(self, sample: Mapping[str, float]) -> Estimate:
-        skipped = self.clock.skipped(sample)
-        if skipped:
-            self._read(sample)   # refused here, before the gap samples move the state
-            for _ in range(skipped):
-                self._one(_GAP)
-        est = self._one(sample)
-        self.clock.commit()
-        return est
+    def _refuse(self, sample: Mapping[str, float]) -> None:
+        self._read(sample)
 
     def _one(self, sample: Mapping[str, float]) -> Estimate:
         self._read(sample)
@@ -268,7 +283,7 @@ class RlsStream:
         return est, est.mass_kg, bool(self._st[K.S_LAST_USABLE])
 
 
-class SupervisedRlsStream:
+class SupervisedRlsStream(_ClockedStream):
     """Supervised RLS (thesis figure 4.1), one sample at a time.
 
     The supervisor network steps once per block of rate_hz / supervisor rate
@@ -364,17 +379,10 @@ class SupervisedRlsStream:
         rate = abs(mass_kg - self._m_hist[0]) / mass_kg * 100.0 * self.rls.rate_hz / self._lag
         return {"excitation_db": 10.0 * math.log10(max(self._info, 1.0)), "mass_hat_rate_pct_per_s": rate}
 
-    def update(self, sample: Mapping[str, float]) -> Estimate:
-        skipped = self.clock.skipped(sample)
-        if skipped:
-            for rls in (self.rls, self.rls_seen):
-                if rls is not None:
-                    rls._read(sample)   # refused here, before the gap samples move the state
-            for _ in range(skipped):
-                self._one(_GAP)
-        est = self._one(sample)
-        self.clock.commit()
-        return est
+    def _refuse(self, sample: Mapping[str, float]) -> None:
+        for rls in (self.rls, self.rls_seen):
+            if rls is not None:
+                rls._read(sample)
 
     def _one(self, sample: Mapping[str, float]) -> Estimate:
         est, m_j, used = self.rls.update_detail(sample)
@@ -426,7 +434,7 @@ class SupervisedRlsStream:
         return Estimate(self._mass, self._std, ok)
 
 
-class LearnedStream:
+class LearnedStream(_ClockedStream):
     """A seq-to-one estimator network on samples at its own rate, each window from a zero state.
 
     Windows start as in the batch path (:class:`hdvmass.sensor.batch.LearnedSettings`):
@@ -538,17 +546,11 @@ class LearnedStream:
             return False
         return all(abs(p[i + 1] - p[i]) < step for i in range(len(p) - 2))
 
-    def update(self, sample: Mapping[str, float]) -> Estimate:
-        skipped = self.clock.skipped(sample)
-        read = self._read(sample)   # refused here, before the gap samples move the state
-        for _ in range(skipped):
-            self._one(self._read(_GAP))
-        est = self._one(read)
-        self.clock.commit()
-        return est
+    def _refuse(self, sample: Mapping[str, float]) -> None:
+        self._read(sample)
 
-    def _one(self, read: tuple[list[float], _Criteria]) -> Estimate:
-        raw, criteria = read
+    def _one(self, sample: Mapping[str, float]) -> Estimate:
+        raw, criteria = self._read(sample)
         finite = True
         for i, value in enumerate(raw):
             lo, hi = self._bounds[i]
