@@ -66,6 +66,7 @@ stages:
       - src/hdvmass/dataprep
       - src/hdvmass/estimation
       - src/hdvmass/io/__init__.py
+      - src/hdvmass/io/atomic.py
       - src/hdvmass/io/parquet.py
       - src/hdvmass/io/rls_label.py
     params:

@@ -146,3 +146,28 @@ def test_a_refused_dataset_leaves_every_prepared_file_as_it_was(pipeline, tmp_pa
     preprocess_all(p, raw, out)
     assert sorted(f.name for f in out.iterdir()) == before
     assert read_dataset(out / "bus_test.parquet")[0].equals(read_dataset(root / "prepared" / "bus_test.parquet")[0])
+
+
+def test_rls_label_refused_on_a_later_dataset_leaves_its_outputs_as_they_were(pipeline, tmp_path):
+    """rls_label stages its labelled datasets and reports: a prepared file that cannot be read, the last
+    of three, leaves every earlier output (and the reports) as it was."""
+    import shutil
+
+    from hdvmass.io.rls_label import label_all
+
+    p, root, metrics = pipeline
+    prepared, out, reports = tmp_path / "prepared", tmp_path / "labelled", tmp_path / "reports"
+    shutil.copytree(root / "prepared", prepared)
+    (prepared / "supervisor_unseen.parquet").write_bytes(b"PAR1 cut short")
+    shutil.copytree(root / "labelled", out)
+    reports.mkdir()
+    files = [*out.iterdir(), reports / "rls_label.json", reports / "rls_variants.md"]
+    for f in files:
+        f.write_text("previous\n")
+    with pytest.raises(DataError, match="supervisor_unseen.parquet: cannot be read as a Parquet dataset"):
+        label_all(p, prepared, out, reports / "rls_label.json", reports / "rls_variants.md")
+    assert all(f.read_text() == "previous\n" for f in files)
+    assert sorted(f.name for f in [*out.iterdir(), *reports.iterdir()]) == sorted(f.name for f in files)
+    shutil.copy(root / "prepared" / "supervisor_unseen.parquet", prepared / "supervisor_unseen.parquet")
+    assert label_all(p, prepared, out, reports / "rls_label.json", reports / "rls_variants.md") == metrics
+    assert json.loads((reports / "rls_label.json").read_text()) == metrics

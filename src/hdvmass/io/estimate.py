@@ -235,8 +235,8 @@ def estimate_file(log_path: str | os.PathLike[str], vehicle: str, method: str, m
                           "(a supervisor) or --method lstm (an estimator)")
     if method != "rls":
         if model is None:
-            raise ConfigError(f"--method {method} needs --model PATH (a "
-                              f"{'supervisor' if method == 'supervised-rls' else 'estimator'} checkpoint)")
+            raise ConfigError(f"--method {method} needs --model PATH "
+                              f"({'a supervisor' if method == 'supervised-rls' else 'an estimator'} checkpoint)")
         ckpt = _checkpoint(Path(model), "supervisor" if method == "supervised-rls" else "estimator", veh.name)
     df = read_log(log_path)
     name = str(log_path)
