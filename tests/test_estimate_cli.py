@@ -297,6 +297,22 @@ def test_short_nan_gap_is_masked_and_reported(tmp_path, base_log, capsys):
     assert '"masked_samples": 5' in text
 
 
+def test_a_short_pause_in_the_time_stamps_is_masked_and_reported(tmp_path, base_log, capsys):
+    log = tmp_path / "pause.csv"
+    base_log.drop(index=range(1000, 1006)).to_csv(log, index=False)   # 0.12 s of frames lost at 50 Hz
+    out = tmp_path / "est.csv"
+    assert main(_estimate(log, "--method", "rls", "--out", str(out))) == 0
+    text = capsys.readouterr().out
+    assert "6 masked (filled gaps; 6 of them put back where 't_s' paused)" in text
+    table = pd.read_csv(out)
+    assert len(table) == len(base_log) and np.allclose(np.diff(table["t_s"]), 0.02)
+    # a longer pause is refused, saying how to let it through
+    base_log.drop(index=range(1000, 1020)).to_csv(log, index=False)
+    assert main(_estimate(log, "--method", "rls")) == 2
+    assert "20 samples skipped at 50 Hz: pauses up to 10 samples (max_gap_s 0.2 s)" in capsys.readouterr().err
+    assert main(_estimate(log, "--method", "rls", "--max-gap-s", "0.5")) == 0
+
+
 @pytest.mark.parametrize("col", ["engine_speed_rpm", "speed_mps"])
 def test_short_dropout_to_zero_is_masked_like_a_gap(tmp_path, base_log, capsys, col):
     import json

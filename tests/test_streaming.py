@@ -527,3 +527,36 @@ def test_a_timed_stream_refuses_or_masks_and_never_turns_nan(truck, log_9t, step
         t, i = t_next, i + 1
     follow = [{**r, "t_s": t + 0.01 * (k + 1)} for k, r in enumerate(timed[i:i + 300])]
     np.testing.assert_array_equal(run_stream(stream, follow), run_stream(shadow, follow))
+
+
+def test_a_short_pause_in_a_log_is_masked_as_the_rows_it_skipped(truck, log_9t):
+    """The batch call takes a pause in a log's time stamps (a dropped stretch of frames) as the NaN rows it
+    skipped: the same checked log, masked samples and estimate as the log with NaN rows there, and the
+    stream fed the log's timed samples gives it too; a pause longer than max_gap_s is refused."""
+    from hdvmass.sensor.log_check import OPTIONAL
+
+    cfg = RlsSensorConfig(window_s=30.0)
+    df = log_9t[0].reset_index(drop=True)
+    req = rls_required(cfg)
+    used = [c for c in [*req, *OPTIONAL] if c in df.columns]
+    cut = [*range(3000, 3005), *range(7000, 7015)]   # 0.05 s and 0.15 s at 100 Hz (max_gap_s 0.2 s)
+    paused = df.drop(index=cut).reset_index(drop=True)
+    nan_rows = df.astype({c: float for c in used})
+    nan_rows.loc[cut, used] = np.nan
+    log_p, log_n = check_log(paused, truck, req), check_log(nan_rows, truck, req)
+    assert log_p.n_samples == len(df) and log_p.masked.sum() == log_n.masked.sum() >= len(cut)
+    np.testing.assert_allclose(log_p.t_s, log_n.t_s, rtol=0, atol=1e-9)
+    np.testing.assert_array_equal(log_p.masked, log_n.masked)
+    for col in log_n.signals:
+        np.testing.assert_allclose(log_p.signals[col], log_n.signals[col], rtol=1e-9, err_msg=col)
+    batch = rls_trace(log_p, truck, cfg)
+    _assert_stream_equals(np.c_[rls_trace(log_n, truck, cfg).mass_kg, rls_trace(log_n, truck, cfg).mass_std_kg,
+                                rls_trace(log_n, truck, cfg).reliable], batch)
+    timed = [{**{c: r[c] for c in used}, "t_s": r["t_s"]} for r in paused.to_dict(orient="records")]
+    out = run_stream(RlsStream(truck, 100.0, cfg, [c for c in used if c in RlsStream._OPTIONAL]), timed)
+    kept = np.flatnonzero(~np.isin(np.arange(len(df)), cut))
+    _assert_stream_equals(out, type(batch)(batch.method, batch.t_s[kept], batch.mass_kg[kept],
+                                           batch.mass_std_kg[kept], batch.reliable[kept]))
+    with pytest.raises(DataError, match=r"'t_s' jumps 0.310 s at row 3000 .* 30 samples skipped at 100 Hz: "
+                                        r"pauses up to 20 samples"):
+        check_log(df.drop(index=range(3000, 3030)), truck, req)

@@ -267,6 +267,8 @@ def estimate_file(log_path: str | os.PathLike[str], vehicle: str, method: str, m
 
 def format_summary(summary: dict[str, Any]) -> str:
     m, s = summary["final_mass_kg"], summary["final_mass_std_kg"]
+    pause = summary.get("pause_samples", 0)
+    paused = f"; {pause} of them put back where 't_s' paused" if pause else ""
     lines = [
         f"method          {summary['method']}",
         f"final estimate  {m:.0f} kg +- {s:.0f} kg (1 std, {100 * s / m:.1f} %)"
@@ -283,7 +285,7 @@ def format_summary(summary: dict[str, Any]) -> str:
           if summary.get("slip_correction") else []),
         f"reliable        {100 * summary['reliable_share']:.1f} % of the {summary['duration_s']:.0f} s log",
         f"samples         {summary['n_samples']} at {summary.get('rate_hz', float('nan')):g} Hz"
-        f", {summary.get('masked_samples', 0)} masked (filled gaps)",
+        f", {summary.get('masked_samples', 0)} masked (filled gaps{paused})",
     ]
     return "\n".join(lines)
 
@@ -324,7 +326,7 @@ def add_sensor_commands(sub: argparse._SubParsersAction) -> None:
     es.add_argument("--out", type=Path, default=None, help="per-sample estimate, .parquet or .csv")
     es.add_argument("--rls-variant", default="sliding_window",
                     choices=("sliding_window", "constant_forgetting", "exponential_resetting", "vahidi"))
-    es.add_argument("--max-gap-s", type=float, default=0.2, help="NaN runs up to this long are masked, longer refused")
+    es.add_argument("--max-gap-s", type=float, default=0.2, help="NaN runs, dropouts to 0 and pauses in t_s up to this long are masked, longer ones refused")
     es.add_argument("--average-s", type=float, default=None,
                     help="supervised-rls: average the RLS over this many seconds of reliable time "
                          "(default: the supervisor checkpoint's; 0: the latest reliable estimate, thesis figure 4.1)")

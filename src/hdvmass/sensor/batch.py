@@ -284,7 +284,7 @@ def rls_trace(log: CheckedLog, vehicle: VehicleParams, config: RlsSensorConfig =
     h = c.half_window
     info = {"variant": config.variant, "update": config.update, "offset": config.offset,
             "slip_correction": config.slip_correction,
-            "used_share": float(c.used.mean()), "masked_samples": int(log.masked.sum()), "rate_hz": log.rate_hz,
+            "used_share": float(c.used.mean()), "masked_samples": int(log.masked.sum()), "pause_samples": log.pause_samples, "rate_hz": log.rate_hz,
             "delay_s": h / log.rate_hz}
     if c.offset_mps2 is not None:
         info["final_offset_mps2"] = last_used_offset(c)
@@ -488,7 +488,7 @@ def supervised_trace(log: CheckedLog, vehicle: VehicleParams, supervisor: Checkp
     info = {"variant": config.variant, "offset": config.offset, "slip_correction": config.slip_correction,
             "updating_share": float(_delay(reliable, h, False).mean()),
             "flag_share": float(flag.mean()), "used_share": float(core.used.mean()),
-            "masked_samples": int(log.masked.sum()), "rate_hz": log.rate_hz,
+            "masked_samples": int(log.masked.sum()), "pause_samples": log.pause_samples, "rate_hz": log.rate_hz,
             "supervisor_rate_hz": settings.rate_hz, "threshold": settings.threshold,
             "average_s": settings.average_s}
     if core.offset_mps2 is not None:
@@ -724,7 +724,7 @@ def learned_windows(log: CheckedLog, vehicle: VehicleParams, estimator: Checkpoi
     info = {"network_rate_hz": rate_m, "window_s": n_steps / rate_m, "window_start": settings.window_start,
             "n_windows": int(ends.size), "reliable_windows": int(rel_win.sum()), "rel_std": settings.rel_std,
             "std_model": settings.std_model is not None, "rate_hz": log.rate_hz,
-            "masked_samples": int(log.masked.sum())}
+            "masked_samples": int(log.masked.sum()), "pause_samples": log.pause_samples}
     return LearnedWindows(t_m[ends[order]], m_win[order], rel_win[order], accel[order], info)
 
 

@@ -8,7 +8,8 @@ row (0-based position in the table as read) and what was expected:
   missing required column (naming the columns found), non-numeric values
   or dates, several runs (``scenario_id``) in one log;
 * time stamps: NaN, going back, repeated (``hdvmass.dataprep.validate``),
-  gaps longer than 1.5 sample periods, or a rate outside 1..1000 Hz;
+  steps under half a period, a pause that skipped more than ``max_gap_s``
+  of samples, or a rate outside 1..1000 Hz;
 * NaN/inf runs longer than ``max_gap_s`` (default 0.2 s) in a used column;
 * implausible values for the unit in the name, judged against the vehicle:
   speed above 1.5 x its top speed (km/h logged as m/s), engine speed that
@@ -32,8 +33,10 @@ row (0-based position in the table as read) and what was expected:
 * a dropout to 0 longer than ``max_gap_s`` (:data:`DROPOUT_LIMITS`);
 * true/false in a number column other than the clutch flag.
 
-Masking (documented, not silent): NaN runs up to ``max_gap_s``, and dropouts
-to 0 as short, are filled
+Masking (documented, not silent): NaN runs up to ``max_gap_s``, dropouts
+to 0 as short, and the samples a pause in the time stamps skipped (a step of
+1.5 periods or more, up to ``max_gap_s``; put back as rows, one period
+apart, so the returned log has them) are filled
 (linear in time for continuous signals, the previous value for gear and
 clutch) and flagged in ``masked``; the estimators never use a masked sample
 nor any sample whose derivative window touches one, and the count is
@@ -70,6 +73,7 @@ class CheckedLog:
     rate_hz: float
     masked: np.ndarray              # (T,) bool: filled samples the estimators must not use
     name: str
+    pause_samples: int = 0          # of them, rows put back where the time stamps paused (not in the table)
 
     @property
     def n_samples(self) -> int:
@@ -503,13 +507,20 @@ def check_log(df: pd.DataFrame, vehicle: VehicleParams, required: Sequence[str],
     if not RATE_MIN_HZ <= rate <= RATE_MAX_HZ:
         raise DataError(f"{name}: column 't_s' gives a sample rate of {rate:g} Hz: expected "
                         f"{RATE_MIN_HZ:g}..{RATE_MAX_HZ:g} Hz (time in seconds?)")
-    validate_log(frame, [], rate, name)  # gaps
     irregular = dt < 0.5 / rate
     if irregular.any():
         row = int(np.argmax(irregular)) + 1
         raise DataError(f"{name}: column 't_s' steps {dt[row - 1]:.4g} s at row {row}: expected a regular "
                         f"{1.0 / rate:g} s clock")
     max_gap = max(0, int(np.floor(min(max_gap_s * rate, t.size) + 1e-9)))
+    # a pause in the logging (a step of 1.5 periods or more): the samples it skipped, as a gap
+    skipped = np.where(dt > 1.5 / rate, np.rint(dt * rate).astype(np.int64) - 1, 0)
+    if skipped.any():
+        row = int(np.argmax(skipped)) + 1
+        if skipped[row - 1] > max_gap:
+            raise DataError(f"{name}: column 't_s' jumps {dt[row - 1]:.3f} s at row {row} ({t[row - 1]:.10g} -> "
+                            f"{t[row]:.10g} s), {int(skipped[row - 1])} samples skipped at {rate:g} Hz: pauses up to "
+                            f"{max_gap} samples (max_gap_s {max_gap_s:g} s) are masked as gaps, longer ones refused")
     signals: dict[str, np.ndarray] = {}
     masked = np.zeros(t.size, dtype=bool)
     for col in list(dict.fromkeys([*required, *[c for c in optional if c in df.columns]])):
@@ -524,6 +535,33 @@ def check_log(df: pd.DataFrame, vehicle: VehicleParams, required: Sequence[str],
     _accel_matches_speed(signals, t, name)
     _elevation_matches_grade(signals, t, name)
     _not_stuck(signals, rate, name)
+    if skipped.any():
+        t, signals, masked = _fill_pauses(t, signals, masked, skipped, rate, name)
     if "gear" in signals:
         signals["gear"] = signals["gear"].astype(np.int64)
-    return CheckedLog(signals=signals, t_s=t, rate_hz=rate, masked=masked, name=name)
+    return CheckedLog(signals=signals, t_s=t, rate_hz=rate, masked=masked, name=name,
+                      pause_samples=int(skipped.sum()))
+
+
+def _fill_pauses(t: np.ndarray, signals: dict[str, np.ndarray], masked: np.ndarray, skipped: np.ndarray,
+                 rate: float, name: str) -> tuple[np.ndarray, dict[str, np.ndarray], np.ndarray]:
+    """The log with the samples each pause skipped (``skipped[i]`` after row i) put back as masked rows,
+    filled as a NaN row of the table is (:func:`_fill_gaps`), time stamped one period apart after the row
+    before the pause: what the log would be had the logger written NaN rows, and what a stream takes a
+    pause as (:class:`hdvmass.sensor.sample_clock.SampleClock`). The checks ran on the table's own rows."""
+    pos = np.arange(t.size) + np.r_[0, np.cumsum(skipped)]
+    n = int(pos[-1]) + 1
+    kept = np.zeros(n, dtype=bool)
+    kept[pos] = True
+    before = np.maximum.accumulate(np.where(kept, np.arange(n), 0))   # the table's row before each sample
+    t_new = np.empty(n)
+    t_new[pos] = t
+    t_new[~kept] = t_new[before[~kept]] + (np.arange(n) - before)[~kept] / rate
+    out: dict[str, np.ndarray] = {}
+    for col, x in signals.items():
+        y = np.full(n, np.nan)
+        y[pos] = x
+        out[col] = _fill_gaps(y, col, t_new, n, name, discrete=col in DISCRETE)[0]
+    m = ~kept
+    m[pos] |= masked
+    return t_new, out, m
