@@ -15,9 +15,11 @@ call's tolerance (:func:`hdvmass.sensor.log_check.check_log`: a step of
   not closed up, which would join the samples on either side of it into
   a wrong derivative and a wrong time base for the windows.
 
-The batch call refuses a log whose time stamps pause (the user can mend a
-file); a stream cannot refuse the past, and the gap samples are what it
-would have been fed had the logger written NaN rows.
+The batch call (:func:`hdvmass.sensor.log_check.check_log`) puts the same
+rows back for a pause up to ``max_gap_s`` and refuses a longer one (a file
+can be mended); a stream cannot refuse the past, so it takes any pause as
+its gap samples, the samples it would have been fed had the logger written
+NaN rows.
 """
 
 from __future__ import annotations
