@@ -445,7 +445,7 @@ def _numeric_or_text(col: pd.Series) -> pd.Series:
 
 
 _OPS = st.sampled_from(["drop", "nan", "nan_run", "scale", "shuffle", "dup", "truncate", "negate", "text", "inf",
-                        "constant", "jitter"])
+                        "constant", "jitter", "pause"])
 
 
 @settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
@@ -478,6 +478,8 @@ def test_malformed_logs_never_traceback_nor_nan(tmp_path, base_log, models, caps
             df = pd.concat([df.iloc[: i + 1], df.iloc[i:]], ignore_index=True)
         elif op == "truncate":
             df = df.iloc[: i].reset_index(drop=True)
+        elif op == "pause":   # rows lost: a pause in the time stamps, masked up to --max-gap-s, else refused
+            df = df.drop(index=range(i, min(n, i + 1 + int(factor) % 5))).reset_index(drop=True)
         elif op == "negate":
             df[col] = -pd.to_numeric(df[col], errors="coerce")
         elif op == "text":
