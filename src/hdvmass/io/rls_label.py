@@ -93,23 +93,17 @@ def label_all(params: dict[str, Any], prepared_dir: Path, out_dir: Path, metrics
     with StagedOutputs() as staged:
         for i, name in enumerate(tqdm(names, desc="rls_label", unit="dataset")):
             metrics[name] = label_dataset(params, rp, prepared_dir / f"{name}.parquet", out_dir / f"{name}.parquet",
-                                          name, test_only=name in test_only,
-                                          variants_path=variants_path if i == 0 else None, staged=staged)
+                                          name, staged, test_only=name in test_only,
+                                          variants_path=variants_path if i == 0 else None)
         staged.path(metrics_path).write_text(json.dumps(metrics, indent=2) + "\n")
     return metrics
 
 
 def label_dataset(params: dict[str, Any], rp: dict[str, Any], prepared: Path, out: Path, name: str,
-                  test_only: bool = False, variants_path: Path | None = None,
-                  staged: StagedOutputs | None = None) -> dict[str, Any]:
-    """Label one prepared dataset into ``out`` (and its ``.norm.json``); with ``staged``, the files are
-    staged there and put in place when the caller's block ends."""
-    def dest(path: Path) -> Path:
-        if staged is not None:
-            return staged.path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        return path
-
+                  staged: StagedOutputs, test_only: bool = False,
+                  variants_path: Path | None = None) -> dict[str, Any]:
+    """Label one prepared dataset into ``out`` (and its ``.norm.json``), the files staged in ``staged``
+    and put in place when the caller's block ends."""
     df, meta = read_dataset(prepared)
     vehicle = VehicleParams.model_validate(meta["vehicle"])
     rate = float(meta["sample_rate_hz"])
@@ -162,9 +156,9 @@ def label_dataset(params: dict[str, Any], rp: dict[str, Any], prepared: Path, ou
     if not test_only:
         # the supervisor's inputs (thesis 4.2) are min-max normalised with statistics of the training windows
         stats = minmax_stats(table, SUPERVISOR_INPUTS + ["mass_hat_kg"] + list(extra))
-        dest(out.with_suffix(".norm.json")).write_text(json.dumps(stats, indent=1) + "\n")
+        staged.path(out.with_suffix(".norm.json")).write_text(json.dumps(stats, indent=1) + "\n")
         prov["normalisation"] = stats
-    write_dataset(dest(out), [table], prov, shown_as=out)
+    write_dataset(staged.path(out), [table], prov, shown_as=out)
     by_split = {s: float(table.loc[table["split"] == s, "label"].mean()) for s in ("train", "val", "test")
                 if (table["split"] == s).any()}
     gain = [s.get("torque_gain_error", 0.0) for s in meta["scenarios"]]
@@ -177,7 +171,7 @@ def label_dataset(params: dict[str, Any], rp: dict[str, Any], prepared: Path, ou
         "torque_gain_error_abs_mean_pct": float(np.mean(np.abs(gain)) * 100),
     }
     if variants_path is not None:
-        dest(variants_path).write_text(variant_error_table(w, usable, mass, vehicle, rate, rp))
+        staged.path(variants_path).write_text(variant_error_table(w, usable, mass, vehicle, rate, rp))
     return metrics
 
 

@@ -284,8 +284,8 @@ def rls_trace(log: CheckedLog, vehicle: VehicleParams, config: RlsSensorConfig =
     h = c.half_window
     info = {"variant": config.variant, "update": config.update, "offset": config.offset,
             "slip_correction": config.slip_correction,
-            "used_share": float(c.used.mean()), "masked_samples": int(log.masked.sum()), "pause_samples": log.pause_samples, "rate_hz": log.rate_hz,
-            "delay_s": h / log.rate_hz}
+            "used_share": float(c.used.mean()), "masked_samples": int(log.masked.sum()),
+            "pause_samples": log.pause_samples, "rate_hz": log.rate_hz, "delay_s": h / log.rate_hz}
     if c.offset_mps2 is not None:
         info["final_offset_mps2"] = last_used_offset(c)
     if config.update == "pooled":

@@ -10,7 +10,6 @@ errors against the true mass set the std model.
 from __future__ import annotations
 
 import math
-
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any

@@ -64,6 +64,10 @@ OPTIONAL = ("clutch_engaged", "brake_pct", "grade_rad", "accel_mps2", "wind_mps"
 DISCRETE = ("gear", "clutch_engaged")
 FLAGS = ("clutch_engaged",)  # the only columns where true/false is a value
 RATE_MIN_HZ, RATE_MAX_HZ = 1.0, 1000.0
+# a time step of under this many sample periods is not the next sample (an irregular clock) ...
+MIN_STEP_PERIODS = 0.5
+# ... and one of more than this many is a pause in the logging, the samples it skipped a gap
+MAX_STEP_PERIODS = 1.5
 
 
 @dataclass(frozen=True)
@@ -507,14 +511,14 @@ def check_log(df: pd.DataFrame, vehicle: VehicleParams, required: Sequence[str],
     if not RATE_MIN_HZ <= rate <= RATE_MAX_HZ:
         raise DataError(f"{name}: column 't_s' gives a sample rate of {rate:g} Hz: expected "
                         f"{RATE_MIN_HZ:g}..{RATE_MAX_HZ:g} Hz (time in seconds?)")
-    irregular = dt < 0.5 / rate
+    irregular = dt < MIN_STEP_PERIODS / rate
     if irregular.any():
         row = int(np.argmax(irregular)) + 1
         raise DataError(f"{name}: column 't_s' steps {dt[row - 1]:.4g} s at row {row}: expected a regular "
                         f"{1.0 / rate:g} s clock")
     max_gap = max(0, int(np.floor(min(max_gap_s * rate, t.size) + 1e-9)))
     # a pause in the logging (a step of 1.5 periods or more): the samples it skipped, as a gap
-    skipped = np.where(dt > 1.5 / rate, np.rint(dt * rate).astype(np.int64) - 1, 0)
+    skipped = np.where(dt > MAX_STEP_PERIODS / rate, np.rint(dt * rate).astype(np.int64) - 1, 0)
     if skipped.any():
         row = int(np.argmax(skipped)) + 1
         if skipped[row - 1] > max_gap:

@@ -29,13 +29,9 @@ import numbers
 from collections.abc import Mapping
 
 from hdvmass.errors import DataError
+from hdvmass.sensor.log_check import MAX_STEP_PERIODS, MIN_STEP_PERIODS
 
 __all__ = ["SampleClock"]
-
-# a step of less than this many sample periods is not the next sample (log_check's "regular clock")
-MIN_STEP_PERIODS = 0.5
-# a step of up to this many periods is the next sample; beyond it the logging paused (validate_log's gap)
-MAX_STEP_PERIODS = 1.5
 
 
 class SampleClock:
