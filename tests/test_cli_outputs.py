@@ -31,3 +31,19 @@ def test_estimator_test_on_a_broken_checkpoint_is_one_line(tmp_path, capsys, con
 def test_text_outputs_refuse_a_folder(tmp_path, capsys):
     assert main(["realism", "--out", str(tmp_path)]) == 2
     assert f"--out {tmp_path}: is a folder; expected a file path" in capsys.readouterr().err
+
+
+def test_a_sweep_without_prepared_data_creates_no_store_run_or_folder(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    # from a folder without data/prepared every job would fail after the store and the parent were made
+    env = {k: v for k, v in os.environ.items() if k not in ("MLFLOW_TRACKING_URI", "HDVMASS_SWEEP_PARENT_RUN_ID")}
+    cmd = [sys.executable, "-m", "hdvmass.sweep", "-m", "+sweep=table_5_3", "hydra/launcher=basic", "sweep.row=5,6"]
+    proc = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2, proc.stderr[-2000:]
+    err = proc.stderr.strip()
+    assert err == (f"error: sweep.prepared = 'data/prepared': no such folder; expected the prepared datasets "
+                   f"(`dvc repro preprocess`), relative to the folder the sweep runs in ({tmp_path})")
+    assert list(tmp_path.iterdir()) == []

@@ -34,6 +34,7 @@ __all__ = [
     "MlflowSweepCallback",
     "find_parent_run",
     "format_sweep_table",
+    "prepared_folder",
     "run_sweep_job",
     "sweep_params",
     "sweep_table",
@@ -69,11 +70,21 @@ class MlflowSweepCallback(_HydraCallback):  # type: ignore[misc]
         return {"_context": None, "_parent": None}
 
     def on_multirun_start(self, config: Any, **kwargs: Any) -> None:
+        import sys
+
         from hdvmass.io.tracking import ensure_database, sweep_parent
 
         sweep = _sweep_section(config)
-        uri = ensure_database()
         overrides = list(config.hydra.overrides.task) if "hydra" in config else []
+        if not any(_override_key(o) == "sweep.prepared" for o in overrides):
+            # Run from another folder, every job would fail on the missing data after the store, the
+            # parent run and the multirun folder were created there: refuse before any of them.
+            try:
+                prepared_folder(sweep)
+            except ConfigError as exc:
+                print(f"error: {exc}", file=sys.stderr)
+                raise SystemExit(2) from None
+        uri = ensure_database()
         self._context = sweep_parent(
             str(sweep.get("experiment") or DEFAULT_SWEEP_EXPERIMENT),
             str(sweep.get("name") or "sweep"),
@@ -106,6 +117,20 @@ class MlflowSweepCallback(_HydraCallback):  # type: ignore[misc]
             except RuntimeError:
                 pass
             self._context = None
+
+
+def _override_key(override: str) -> str:
+    """``+sweep.prepared=a,b`` -> ``sweep.prepared``."""
+    return override.split("=", 1)[0].lstrip("+~")
+
+
+def prepared_folder(sweep: Mapping[str, Any]) -> Path:
+    """The sweep's prepared data folder (``sweep.prepared``), refused when it is not there."""
+    prepared = Path(str(sweep.get("prepared") or "data/prepared"))
+    if not prepared.is_dir():
+        raise ConfigError(f"sweep.prepared = {str(prepared)!r}: no such folder; expected the prepared datasets "
+                          f"(`dvc repro preprocess`), relative to the folder the sweep runs in ({Path.cwd()})")
+    return prepared
 
 
 def _parent_run_id() -> str | None:
@@ -173,10 +198,7 @@ def run_sweep_job(config: Any) -> float:
     except ConfigError as exc:
         # the sweep sets train_estimator.networks from sweep.network: name the key the user set
         raise ConfigError(f"sweep.network = {sweep.get('network')!r}: {exc}") from None
-    prepared = Path(str(sweep.get("prepared") or "data/prepared"))
-    if not prepared.is_dir():
-        raise ConfigError(f"sweep.prepared = {str(prepared)!r}: no such folder; expected the prepared datasets "
-                          "(`dvc repro preprocess`), relative to the folder the sweep runs in")
+    prepared = prepared_folder(sweep)
     job_num, out_dir, overrides = None, Path("."), []
     if HydraConfig.initialized():
         hc = HydraConfig.get()
