@@ -96,3 +96,37 @@ def test_bad_config_stops_before_work_and_keeps_existing_data(generated, tmp_pat
     assert "datasets.estimator.gear = 9" in res.stderr and "Traceback" not in res.stderr
     assert hashlib.sha256(good.read_bytes()).hexdigest() == digest
     assert not list(generated.glob(".*.tmp"))
+
+
+def test_a_failure_on_a_later_dataset_leaves_every_file_as_it_was(tmp_path, monkeypatch):
+    """generate puts its datasets in place together: a disk that fills up while the second file is written
+    leaves the first one staged, not in place, so both targets keep their previous content and no staged or
+    temporary file is left behind; the same call with room to write puts both in place."""
+    import errno
+
+    import hdvmass.io.generate as io_generate
+
+    only = ["supervisor", "bus_test"]
+    cfg = generate_config(smoke())  # n_jobs 1: joblib runs the datasets in this process, in order
+    for name in only:
+        (tmp_path / f"{name}.parquet").write_text("previous\n")
+    real_write = io_generate.write_dataset
+    written = []
+
+    def write_until_full(path, *args, **kwargs):
+        if written:
+            path.write_bytes(b"PAR1 half a file")
+            raise OSError(errno.ENOSPC, "No space left on device", str(path))
+        written.append(path)
+        return real_write(path, *args, **kwargs)
+
+    monkeypatch.setattr(io_generate, "write_dataset", write_until_full)
+    with pytest.raises(OSError, match="No space left"):
+        generate_all(cfg, tmp_path, only=only)
+    assert sorted(f.name for f in tmp_path.iterdir()) == sorted(f"{n}.parquet" for n in only)
+    assert all(f.read_text() == "previous\n" for f in tmp_path.iterdir())
+    assert len(written) == 1  # the first dataset was written whole before the disk filled
+    monkeypatch.setattr(io_generate, "write_dataset", real_write)
+    generate_all(cfg, tmp_path, only=only)
+    assert sorted(f.name for f in tmp_path.iterdir()) == sorted(f"{n}.parquet" for n in only)
+    assert [read_dataset(tmp_path / f"{n}.parquet")[1]["dataset"] for n in only] == only
