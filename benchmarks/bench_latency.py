@@ -229,6 +229,13 @@ def main(argv: list[str] | None = None) -> int:
             ls.update(r)
         ls.reset()
         res["stream_us_per_sample"][f"lstm_stream_{policy}_5hz"] = round(_per_call_us(ls.update, rows5[:5000]), 2)
+        # the 100 Hz samples themselves, averaged in blocks of 20 to the network's 5 Hz: per 100 Hz sample
+        ls = LearnedStream(veh, est_ck, LearnedSettings.from_checkpoint(est_ck, window_start=policy), rate_hz=100.0)
+        for r in rows[:2000]:
+            ls.update(r)
+        ls.reset()
+        res["stream_us_per_sample"][f"lstm_stream_{policy}_100hz_blocks"] = round(
+            _per_call_us(ls.update, rows[:30000], reset=ls.reset), 2)
 
     # --- one LSTM step at batch 1 -----------------------------------------------------------------------
     rs = RecurrentStep.from_module(est_ck.model)

@@ -182,9 +182,11 @@ def test_streams_refuse_a_model_for_another_vehicle_kind_or_rate(truck, log_9t, 
         SupervisedRlsStream(truck, 100.0, est, sup_settings)
     with pytest.raises(ConfigError, match="expected an estimator checkpoint, got 'supervisor'"):
         LearnedStream(truck, mass_weighted_supervisor, settings)
-    with pytest.raises(ConfigError, match=r"rate_hz = 25.0, but the network runs at 10 Hz"):
-        LearnedStream(truck, est, settings, rate_hz=25.0)
-    LearnedStream(truck, est, settings, rate_hz=10.0)
+    for rate in (25.0, 5.0, 10.5):
+        with pytest.raises(ConfigError, match=f"rate_hz = {rate:g}: expected the network's 10 Hz or a whole multiple"):
+            LearnedStream(truck, est, settings, rate_hz=rate)
+    assert LearnedStream(truck, est, settings, rate_hz=10.0).block == 1
+    assert LearnedStream(truck, est, settings, rate_hz=np.float64(100.0)).block == 10
     for rate in (float("nan"), "100", None, True):
         with pytest.raises(ConfigError, match="rate_hz"):
             RlsStream(truck, rate)
@@ -294,6 +296,56 @@ def test_learned_stream_equals_batch_windows(truck, log_9t, window_start, featur
     else:  # the mean of the reliable windows' stds: between the model's extremes, and not constant
         assert np.all(rel <= std_model.rel_std(0.0) + 1e-12) and np.all(rel >= std_model.scale * 0.01 - 1e-12)
         assert np.ptp(rel) > 0
+
+
+def _block_means(rows, block, gaps):
+    """The network-rate samples a stream at ``block`` times its rate averages ``rows`` to: each block's mean
+    (summed in order, as the stream sums), NaN for a channel with a gap (``gaps``: (row, key) pairs, or a NaN)
+    in the block; the gear where every sample has it, else NaN; the clutch engaged only if in every sample;
+    the brake's most; the block's last time stamp."""
+    out = []
+    for b in range(len(rows) // block):
+        part = rows[b * block:(b + 1) * block]
+        mean = {}
+        for key in part[0]:
+            vals = [r[key] for r in part]
+            gap = any(math.isnan(v) or (b * block + i, key) in gaps for i, v in enumerate(vals))
+            mean[key] = math.nan if gap else sum(vals) / block
+        mean["gear"] = part[0]["gear"] if all(r["gear"] == part[0]["gear"] for r in part) else math.nan
+        mean["clutch_engaged"] = 1.0 if all(r["clutch_engaged"] == 1.0 for r in part) else 0.0
+        mean["brake_pct"] = max(r["brake_pct"] for r in part)
+        mean["t_s"] = part[-1]["t_s"]
+        out.append(mean)
+    return out
+
+
+@pytest.mark.parametrize("window_start", ["onset", "rolling"])
+def test_a_stream_at_ten_times_the_network_rate_is_the_stream_of_its_block_means(truck, log_9t, window_start):
+    ckpt = _estimator_ckpt(DERIVED_FEATURES, n_steps=40, rate_hz=10.0)
+    settings = LearnedSettings(n_steps=40, rate_hz=10.0, rel_std=0.03, window_start=window_start, hop_s=1.0,
+                               accel_min_mps2=-1.0, max_windows=3)
+    log = check_log(log_9t[0], truck, source_columns(DERIVED_FEATURES) + ["gear"])
+    assert log.rate_hz == 100.0
+    rows = [{**r, "t_s": 0.01 * i, "clutch_engaged": float(r["clutch_engaged"])} for i, r in enumerate(_rows(log))]
+    clean = run_stream(LearnedStream(truck, ckpt, settings, rate_hz=100.0), rows)
+    # one sample of a block: another gear, the brake, a NaN, a dropout of the engine speed to 0
+    rows[3004]["gear"] = 7.0
+    rows[5007]["brake_pct"] = 5.0
+    rows[7001]["speed_mps"] = math.nan
+    rows[9009]["engine_speed_rpm"] = 0.0
+    stream = LearnedStream(truck, ckpt, settings, rate_hz=100.0)
+    out = run_stream(stream, rows)
+    ref = run_stream(LearnedStream(truck, ckpt, settings), _block_means(rows, 10, {(9009, "engine_speed_rpm")}))
+    # each block's estimate, held until the next block ends; the prior before the first
+    np.testing.assert_allclose(out[9::10], ref, rtol=1e-12)
+    np.testing.assert_array_equal(out[10:].reshape(-1, 10, 3)[:, :-1], np.repeat(out[9:-1:10, None], 9, axis=1))
+    assert not out[:9, 2].any() and np.allclose(out[:9, 1], learned_prior_std_kg(ckpt))
+    assert np.isfinite(out).all() and stream._count > 0   # windows were reliable
+    if window_start == "rolling":   # every block lies in windows: the four failed theirs, and those windows
+        assert not np.array_equal(out, clean)
+    # reset starts over, the block included
+    stream.reset()
+    np.testing.assert_array_equal(run_stream(stream, rows[:2005]), out[:2005])
 
 
 def test_a_derived_input_needs_only_its_source_column(truck, log_9t):

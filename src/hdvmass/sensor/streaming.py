@@ -49,11 +49,12 @@ as one batch, one step per sample for all of them.
 
 Streaming is causal. The batch path resamples to a network's rate with the
 zero-phase anti-alias filter of :mod:`hdvmass.dataprep.resample`, which
-needs samples from the future; the streaming networks take samples at the
-network's own rate (:class:`LearnedStream`) or average blocks of samples
-down to it (:class:`SupervisedRlsStream`'s supervisor), so their outputs
-follow the batch path closely but not to the last digit. At the network's
-rate, :class:`LearnedStream` reproduces the batch path's windows exactly.
+needs samples from the future; the streaming networks average blocks of
+samples down to it instead (:class:`LearnedStream` at any whole multiple of
+its network's rate, :class:`SupervisedRlsStream`'s supervisor), so their
+outputs follow the batch path closely but not to the last digit. At the
+network's own rate, :class:`LearnedStream` reproduces the batch path's
+windows exactly.
 """
 
 from __future__ import annotations
@@ -435,7 +436,8 @@ class SupervisedRlsStream(_ClockedStream):
 
 
 class LearnedStream(_ClockedStream):
-    """A seq-to-one estimator network on samples at its own rate, each window from a zero state.
+    """A seq-to-one estimator network, each window from a zero state, on samples at its rate or a whole
+    multiple of it.
 
     Windows start as in the batch path (:class:`hdvmass.sensor.batch.LearnedSettings`):
     at pedal-manoeuvre onsets (one spare state, started one sample earlier,
@@ -444,16 +446,30 @@ class LearnedStream(_ClockedStream):
     (``rolling``, see the module notes). All running windows step together
     as one batch. The estimate is the mean of the reliable windows' outputs
     so far, as in the batch path.
+
+    ``rate_hz``: the rate of the samples (None: the network's). At ``block`` =
+    rate_hz / network rate > 1 each block of ``block`` samples is averaged to
+    one network sample, causally (the block ends at its last sample), and the
+    estimate holds between blocks. A channel with a gap in any sample of a
+    block is a gap in that block, and the gear, clutch and brake criteria hold
+    for a block only if they hold for each of its samples: a 100 Hz stream is
+    then the 10 Hz stream fed the blocks' means. The block mean is a box
+    filter: it lets more through that aliases than the batch path's filter
+    does (at the network's Nyquist frequency it attenuates by only
+    20 log10(block sin(pi / (2 block))) = 3.9 dB for a block of 10).
     """
 
     def __init__(self, vehicle: VehicleParams, estimator: Checkpoint, settings: LearnedSettings,
                  config: RlsSensorConfig = RlsSensorConfig(), rate_hz: float | None = None) -> None:
         _check_model(estimator, "estimator", vehicle, "lstm stream")
-        # the samples come at the network's own rate (None: taken to): a stream cannot filter down causally
-        # as the batch call resamples (see the module notes)
-        if rate_hz is not None and abs(_check_rate(rate_hz) - settings.rate_hz) > 1e-9 * settings.rate_hz:
-            raise ConfigError(f"lstm stream: rate_hz = {rate_hz!r}, but the network runs at {settings.rate_hz:g} Hz: "
-                              "feed it samples at its rate (or use the batch call, which resamples)")
+        # the samples come at the network's rate or a whole multiple of it, averaged in blocks down to it: a
+        # stream cannot filter with the batch call's zero-phase filter (see the module notes)
+        rate_hz = settings.rate_hz if rate_hz is None else _check_rate(rate_hz)
+        ratio = rate_hz / settings.rate_hz
+        if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
+            raise ConfigError(f"lstm stream: rate_hz = {rate_hz:g}: expected the network's {settings.rate_hz:g} Hz "
+                              "or a whole multiple of it (or use the batch call, which resamples to it)")
+        self.rate_hz, self.block = rate_hz, int(round(ratio))
         if estimator.input_normaliser is None or estimator.label_normaliser is None:
             raise ConfigError("lstm: the estimator checkpoint carries no input/label normalisation")
         self.settings = settings
@@ -491,7 +507,9 @@ class LearnedStream(_ClockedStream):
         bounds = sample_bounds(vehicle)
         self._bounds = [bounds.get(src, (-math.inf, math.inf)) for src in self._sources]
         self._drop = [dropout_jump(src, settings.rate_hz) for src in self._sources]
-        self.clock = SampleClock(settings.rate_hz, "lstm stream")
+        # at the input rate, where a dropout is a smaller fall in one sample
+        self._drop_in = [dropout_jump(src, rate_hz) for src in self._sources]
+        self.clock = SampleClock(rate_hz, "lstm stream")
         self.reset()
 
     def reset(self) -> None:
@@ -514,6 +532,13 @@ class LearnedStream(_ClockedStream):
         self._done_any = False
         self.last_window_kg = float("nan")
         self._last_raw = [0.0] * len(self._sources)   # the last good value of each source, to stand in for a gap
+        # the block being averaged: each source's sum, whether it had a gap, whether the criteria's signals held
+        self._last_in = [0.0] * len(self._sources)    # as _last_raw, at the input rate
+        self._block_sum = [0.0] * len(self._sources)
+        self._block_gap = [False] * len(self._sources)
+        self._block_ok = True
+        self._n_block = 0
+        self._held = Estimate(self.start_mass_kg, self._prior_std, False)
 
     _Criteria = tuple[float | None, float | None, float | None]
 
@@ -526,18 +551,15 @@ class LearnedStream(_ClockedStream):
         brake = _value(sample, "brake_pct") if self._crit_brake and "brake_pct" in sample else None
         return raw, (gear, clutch, brake)
 
-    def _ok(self, criteria: _Criteria, speed: float) -> bool:
-        # the selection criteria; a gap (NaN, None) in any of their signals fails them
+    def _signals_ok(self, criteria: _Criteria) -> bool:
+        # the selection criteria but the speed band; a gap (NaN) in any of their signals fails them
         gear, clutch, brake = criteria
+        return ((gear is None or gear == self._gear) and (clutch is None or clutch == 1.0)
+                and (brake is None or brake <= 0.0))
+
+    def _ok(self, signals_ok: bool, speed: float) -> bool:
         v_kph = speed * 3.6
-        ok = self._band[0] <= v_kph <= self._band[1]
-        if gear is not None:
-            ok = ok and gear == self._gear
-        if clutch is not None:
-            ok = ok and clutch == 1.0
-        if brake is not None:
-            ok = ok and brake <= 0.0
-        return ok
+        return signals_ok and self._band[0] <= v_kph <= self._band[1]
 
     def _onset(self) -> bool:
         # hdvmass.sensor.batch.onset on the pedal history, in plain floats (this runs every sample)
@@ -551,6 +573,29 @@ class LearnedStream(_ClockedStream):
 
     def _one(self, sample: Mapping[str, float]) -> Estimate:
         raw, criteria = self._read(sample)
+        if self.block == 1:
+            return self._step(raw, self._signals_ok(criteria))
+        # a gap at the input rate, as _step guards at the network's: NaN, outside the range, a dropout to 0
+        for i, value in enumerate(raw):
+            lo, hi = self._bounds[i]
+            if not lo <= value <= hi or (value == 0.0 and abs(self._last_in[i]) > self._drop_in[i]):
+                self._block_gap[i] = True
+            else:
+                self._last_in[i] = value
+                self._block_sum[i] += value
+        self._block_ok = self._block_ok and self._signals_ok(criteria)
+        self._n_block += 1
+        if self._n_block < self.block:
+            return self._held
+        mean = [math.nan if gap else total / self.block for total, gap in zip(self._block_sum, self._block_gap)]
+        self._held = self._step(mean, self._block_ok)
+        self._block_sum = [0.0] * len(self._sources)
+        self._block_gap = [False] * len(self._sources)
+        self._block_ok, self._n_block = True, 0
+        return self._held
+
+    def _step(self, raw: list[float], signals_ok: bool) -> Estimate:
+        # one sample at the network's rate
         finite = True
         for i, value in enumerate(raw):
             lo, hi = self._bounds[i]
@@ -566,7 +611,7 @@ class LearnedStream(_ClockedStream):
             finite = False
             x = np.nan_to_num(x)
         speed = float(x[self._i_speed])
-        ok = finite and (not self.settings.require_criteria or self._ok(criteria, speed))
+        ok = finite and (not self.settings.require_criteria or self._ok(signals_ok, speed))
         n, k = self.settings.n_steps, self._k
         if self.rolling:
             # row p restarts at samples k = p hop (mod n_rows hop)
