@@ -2,6 +2,7 @@
 
 import copy
 import hashlib
+import re
 import subprocess
 import sys
 
@@ -11,6 +12,7 @@ import pytest
 import yaml
 
 from hdvmass.config import REPO_ROOT, compose_params, generate_config
+from hdvmass.errors import run_user_command
 from hdvmass.io.generate import generate_all
 from hdvmass.io.parquet import read_dataset, scenario_table
 
@@ -98,7 +100,17 @@ def test_bad_config_stops_before_work_and_keeps_existing_data(generated, tmp_pat
     assert not list(generated.glob(".*.tmp"))
 
 
-def test_a_failure_on_a_later_dataset_leaves_every_file_as_it_was(tmp_path, monkeypatch):
+def test_an_output_folder_under_a_file_is_one_error_line_and_the_file_is_kept(tmp_path):
+    blocker = tmp_path / "data"
+    blocker.write_text("not a folder\n")
+    res = subprocess.run([sys.executable, str(REPO_ROOT / "stages" / "generate.py"), "--out",
+                          str(blocker / "raw"), "--only", "supervisor"], capture_output=True, text=True)
+    assert res.returncode == 1, res.stderr
+    assert res.stderr == f"error: Not a directory: '{blocker / 'raw'}'\n"
+    assert blocker.read_text() == "not a folder\n"
+
+
+def test_a_failure_on_a_later_dataset_leaves_every_file_as_it_was(tmp_path, monkeypatch, capsys):
     """generate puts its datasets in place together: a disk that fills up while the second file is written
     leaves the first one staged, not in place, so both targets keep their previous content and no staged or
     temporary file is left behind; the same call with room to write puts both in place."""
@@ -124,6 +136,14 @@ def test_a_failure_on_a_later_dataset_leaves_every_file_as_it_was(tmp_path, monk
     with pytest.raises(OSError, match="No space left"):
         generate_all(cfg, tmp_path, only=only)
     assert sorted(f.name for f in tmp_path.iterdir()) == sorted(f"{n}.parquet" for n in only)
+    assert all(f.read_text() == "previous\n" for f in tmp_path.iterdir())
+    # as the stage reports it: one line naming the file, exit 1, no traceback
+    written.clear()
+    assert run_user_command(lambda: generate_all(cfg, tmp_path, only=only)) == 1
+    err = capsys.readouterr().err   # the progress bars' lines, and the error's
+    errors = re.findall(r"error: [^\r\n]*", err)
+    assert len(errors) == 1 and errors[0].startswith("error: No space left on device: '") and "bus_test" in errors[0]
+    assert "Traceback" not in err
     assert all(f.read_text() == "previous\n" for f in tmp_path.iterdir())
     assert len(written) == 1  # the first dataset was written whole before the disk filled
     monkeypatch.setattr(io_generate, "write_dataset", real_write)

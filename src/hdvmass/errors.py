@@ -42,8 +42,22 @@ def format_validation_error(exc: ValidationError, prefix: str = "") -> str:
     return "\n".join(lines)
 
 
+def os_error_line(exc: OSError) -> str:
+    """One line for a file system's refusal (a full disk, no permission, a file where a folder should be):
+    what the system said and the path(s) it said it of."""
+    paths = [str(f) for f in (exc.filename, exc.filename2) if f is not None]
+    what = exc.strerror or str(exc) or type(exc).__name__
+    return f"{what}: {' -> '.join(repr(p) for p in paths)}" if paths else what
+
+
 def run_user_command(work: Callable[[], object]) -> int:
     """Run ``work``; a user error prints one clear line and exits 2, never a traceback.
+
+    A file system's refusal (an OSError: a full disk, a folder without write
+    permission) prints one line too and exits 1: it is the machine's state,
+    not a bad input, and a traceback would hide the path it names among
+    library frames. The outputs are staged and put in place together
+    (:mod:`hdvmass.io.atomic`), so what was written before stays as it was.
 
     Shared by the CLI and the stage scripts (which import it from here so that
     a stage does not depend on every CLI command's module).
@@ -53,4 +67,7 @@ def run_user_command(work: Callable[[], object]) -> int:
     except HdvmassError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:
+        print(f"error: {os_error_line(exc)}", file=sys.stderr)
+        return 1
     return 0

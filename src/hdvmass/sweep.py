@@ -29,7 +29,7 @@ CONF_DIR = str(Path(__file__).resolve().parents[2] / "conf")
 
 @hydra.main(config_path=CONF_DIR, config_name="estimator_sweep", version_base="1.3")
 def main(cfg: DictConfig) -> float:
-    from hdvmass.errors import HdvmassError
+    from hdvmass.errors import HdvmassError, os_error_line
     from hdvmass.io.sweep import run_sweep_job
 
     try:
@@ -38,6 +38,9 @@ def main(cfg: DictConfig) -> float:
         # a user's mistake: one line, as every other command gives it, instead of Hydra's job traceback
         print(f"error: {exc}", file=sys.stderr)
         raise SystemExit(2) from None
+    except OSError as exc:   # a full disk, a folder without permission (hdvmass.errors.run_user_command)
+        print(f"error: {os_error_line(exc)}", file=sys.stderr)
+        raise SystemExit(1) from None
 
 
 if __name__ == "__main__":

@@ -25,7 +25,7 @@ import pandas as pd
 import yaml
 
 from hdvmass.io.atomic import atomic_save
-from hdvmass.errors import ConfigError, DataError, HdvmassError
+from hdvmass.errors import ConfigError, DataError, HdvmassError, run_user_command
 
 __all__ = ["METHODS", "add_sensor_commands", "estimate_file", "export_onnx_file", "format_summary", "load_vehicle",
            "read_log", "run_sensor_command", "write_trace"]
@@ -350,8 +350,9 @@ def add_sensor_commands(sub: argparse._SubParsersAction) -> None:
 
 
 def run_sensor_command(args: argparse.Namespace) -> int:
-    """Run ``estimate`` / ``export-onnx``; a user error prints one line and returns 2."""
-    try:
+    """Run ``estimate`` / ``export-onnx``; a user error prints one line and returns 2 (a file system's
+    refusal: 1, :func:`hdvmass.errors.run_user_command`)."""
+    def work() -> None:
         if args.command == "estimate":
             trace = estimate_file(args.log, args.vehicle, args.method, args.model, args.out, args.rls_variant,
                                   args.max_gap_s, args.average_s, args.update, args.offset, args.slip_correction)
@@ -362,7 +363,5 @@ def run_sensor_command(args: argparse.Namespace) -> int:
         else:
             path = export_onnx_file(args.model, args.out)
             print(f"ONNX step function written to {path}")
-    except HdvmassError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    return 0
+
+    return run_user_command(work)
