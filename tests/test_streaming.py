@@ -238,9 +238,9 @@ def _estimator_ckpt(features, n_steps, rate_hz, seed=0):
     torch.manual_seed(seed)
     net = EstimatorNet(NetConfig(cell="lstm", hidden_units=8, n_layers=2, n_inputs=len(features))).eval()
     lo = {"speed_mps": 15.0, "accel_mps2": -1.0, "engine_torque_nm": -200.0, "engine_speed_rpm": 600.0,
-          "pedal_pct": 0.0, "accel_from_speed_mps2": -1.0}
+          "pedal_pct": 0.0, "accel_from_speed_mps2": -1.0, "elevation_m": -50.0}
     hi = {"speed_mps": 27.0, "accel_mps2": 1.0, "engine_torque_nm": 1000.0, "engine_speed_rpm": 2000.0,
-          "pedal_pct": 100.0, "accel_from_speed_mps2": 1.0}
+          "pedal_pct": 100.0, "accel_from_speed_mps2": 1.0, "elevation_m": 50.0}
     xn = MinMaxNormaliser(np.array([lo[f] for f in features]), np.array([hi[f] for f in features]), tuple(features))
     yn = MinMaxNormaliser(np.array([6800.0]), np.array([10800.0]), ("mass_kg",))
     extra = {"metrics": {"n_steps": n_steps, "rate_hz": rate_hz, "val_mape_pct": 3.0}}
@@ -346,6 +346,65 @@ def test_a_stream_at_ten_times_the_network_rate_is_the_stream_of_its_block_means
     # reset starts over, the block included
     stream.reset()
     np.testing.assert_array_equal(run_stream(stream, rows[:2005]), out[:2005])
+
+
+def test_the_elevation_input_is_the_climb_since_the_last_standstill():
+    from hdvmass.sensor.batch import elevation_since_standstill
+
+    z = np.array([100, 101, 102, 105, 110, 120, 130, 131, 140, 150], dtype=np.float32)
+    v = np.array([3.0, 0.2, 0.0, 2.0, 5.0, 6.0, 0.4, 0.0, 4.0, 5.0], dtype=np.float32)
+    usable = np.ones(10, dtype=bool)
+    np.testing.assert_array_equal(elevation_since_standstill(z, v, usable), [0, 0, 0, 3, 8, 18, 0, 0, 9, 19])
+    usable[7] = False   # a masked sample is no standstill: the reference stays at sample 6
+    np.testing.assert_array_equal(elevation_since_standstill(z, v, usable), [0, 0, 0, 3, 8, 18, 0, 1, 10, 20])
+    # moving from the start: the first sample is the reference
+    np.testing.assert_array_equal(elevation_since_standstill(z[3:6], v[3:6], usable[3:6]), [0, 5, 15])
+
+
+ELEVATION_FEATURES = ("speed_mps", "engine_torque_nm", "engine_speed_rpm", "elevation_m")
+
+
+@pytest.mark.parametrize("rate_hz", [10.0, 100.0])
+def test_a_network_reading_the_elevation_sees_the_same_inputs_at_any_height(truck, log_9t, rate_hz):
+    """The bus network's inputs include the elevation; it saw the climb since each cycle's start at rest, so
+    the sensor gives it the elevation above the last standstill: a log 300 m higher gives the same estimate,
+    the stream (fed 10 Hz or 100 Hz samples) as the batch call."""
+    from hdvmass.sensor.simlogs import with_standstill
+
+    df = with_standstill(log_9t[0], 60.0, 70.0, margin_s=6.0)   # ramps of 3 s: no one-sample drop at 10 Hz
+    df["elevation_m"] = np.cumsum(df["speed_mps"].to_numpy() * 0.01 * 0.03)   # a 3 % climb from 0 m
+    ckpt = _estimator_ckpt(ELEVATION_FEATURES, n_steps=40, rate_hz=10.0)
+    settings = LearnedSettings(n_steps=40, rate_hz=10.0, rel_std=0.03, window_start="rolling", hop_s=1.0,
+                               accel_min_mps2=None, require_criteria=False)
+    step = int(round(100.0 / rate_hz))
+    outs = []
+    for lift_m in (0.0, 300.0):
+        frame = df.assign(elevation_m=df["elevation_m"] + lift_m).iloc[::step].reset_index(drop=True)
+        log = check_log(frame, truck, list(ELEVATION_FEATURES))
+        batch = learned_trace(log, truck, ckpt, settings)
+        out = run_stream(LearnedStream(truck, ckpt, settings, rate_hz=rate_hz), _rows(log))
+        if rate_hz == 10.0:   # at the network's rate the stream is the batch call
+            np.testing.assert_allclose(out[:, 0], batch.mass_kg, rtol=1e-5)
+            np.testing.assert_array_equal(out[:, 2].astype(bool), batch.reliable)
+        outs.append((batch.mass_kg, out[:, 0]))
+    (batch0, stream0), (batch300, stream300) = outs
+    np.testing.assert_allclose(batch300, batch0, rtol=1e-5)
+    np.testing.assert_allclose(stream300, stream0, rtol=1e-5)
+    # the climb counts: from the standstill on, the inputs are not those of the log's start
+    flat = df.assign(elevation_m=0.0).iloc[::step].reset_index(drop=True)
+    base = learned_trace(check_log(flat, truck, list(ELEVATION_FEATURES)), truck, ckpt, settings).mass_kg
+    assert np.abs(base / batch0 - 1.0).max() > 1e-3
+    # elevation_reference "none": the log's elevation as it is, which the lift moves
+    absolute = replace(settings, elevation_reference="none")
+    lifted = df.assign(elevation_m=df["elevation_m"] + 300.0).iloc[::step].reset_index(drop=True)
+    log = check_log(lifted, truck, list(ELEVATION_FEATURES))
+    as_is = learned_trace(log, truck, ckpt, absolute).mass_kg
+    assert np.abs(as_is / batch300 - 1.0).max() > 1e-2
+    if rate_hz == 10.0:
+        np.testing.assert_allclose(run_stream(LearnedStream(truck, ckpt, absolute), _rows(log))[:, 0], as_is,
+                                   rtol=1e-5)
+    with pytest.raises(ConfigError, match=r"elevation_reference = 'sea': expected one of \['standstill', 'none'\]"):
+        replace(settings, elevation_reference="sea")
 
 
 def test_a_derived_input_needs_only_its_source_column(truck, log_9t):

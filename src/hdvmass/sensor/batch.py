@@ -47,7 +47,7 @@ from hdvmass.sensor.config import RlsSensorConfig, derivative_window_samples
 from hdvmass.sensor.log_check import CheckedLog
 from hdvmass.sensor.plausibility import (SUPERVISED_MAX_REL_STD, implausible_mass_note, inside_network_range,
                                          vehicle_mass_plausible)
-from hdvmass.sensor.pooled import offset_from_sums, pooled_fit, pooled_sums
+from hdvmass.sensor.pooled import STANDSTILL_MPS, offset_from_sums, pooled_fit, pooled_sums
 from hdvmass.sensor.slip import slip_acceleration_mps2
 
 __all__ = ["THESIS_RLS", "SUPERVISED_RLS", "EstimateTrace", "LearnedSettings", "RlsCore", "SupervisorSettings",
@@ -502,6 +502,7 @@ def supervised_trace(log: CheckedLog, vehicle: VehicleParams, supervisor: Checkp
 
 
 WINDOW_STARTS = ("onset", "rolling")
+ELEVATION_REFERENCES = ("standstill", "none")
 
 
 @dataclass(frozen=True)
@@ -541,6 +542,11 @@ class LearnedSettings:
     std_model: the window std as a function of its acceleration, calibrated
         on logs the network never saw (:mod:`hdvmass.sensor.calibration`,
         written by ``train_estimator`` for the truck networks); None: rel_std.
+    elevation_reference: what a network's elevation input is measured from:
+        ``"standstill"`` (default), the elevation at the last standstill, as
+        the training cycles start at rest at 0 m
+        (:func:`elevation_since_standstill`); ``"none"``: the log's elevation
+        as it is (a network trained on absolute heights).
     """
 
     n_steps: int
@@ -554,10 +560,14 @@ class LearnedSettings:
     accel_min_mps2: float | None = 0.05
     require_criteria: bool = True
     std_model: RelStdModel | None = None
+    elevation_reference: str = "standstill"
 
     def __post_init__(self) -> None:
         if self.window_start not in WINDOW_STARTS:
             raise ConfigError(f"window_start = {self.window_start!r}: expected one of {list(WINDOW_STARTS)}")
+        if self.elevation_reference not in ELEVATION_REFERENCES:
+            raise ConfigError(f"elevation_reference = {self.elevation_reference!r}: expected one of "
+                              f"{list(ELEVATION_REFERENCES)}")
         bad = {k: v for k, v in (("n_steps", self.n_steps), ("max_windows", self.max_windows))
                if isinstance(v, bool) or not isinstance(v, numbers.Integral) or v < (2 if k == "n_steps" else 1)}
         bad.update({k: v for k, v in (("rate_hz", self.rate_hz), ("rel_std", self.rel_std),
@@ -661,6 +671,24 @@ class LearnedWindows:
     info: dict[str, Any]
 
 
+# A network input that the sensor takes relative to a reference, as the network saw it in training
+ELEVATION_INPUT = "elevation_m"
+
+
+def elevation_since_standstill(elevation_m: np.ndarray, speed_mps: np.ndarray, usable: np.ndarray) -> np.ndarray:
+    """The elevation above the last standstill (speed <= STANDSTILL_MPS at a usable sample) at or before each
+    sample; above the first sample before any. The bus network's training cycles each start at rest at
+    elevation 0 (the simulator's datum), so it learnt the climb since the stop, not a height above the sea:
+    fed as the log has it, the 24 bus_test runs lifted by 300 m read 10.5 % off on average, up to 23 %, all
+    reliable (benchmarks/bus_elevation_reference.py). Causal: the streams do the same sample by sample.
+    float32 in and out, as the network's inputs."""
+    n = elevation_m.shape[0]
+    standing = usable & (speed_mps <= STANDSTILL_MPS)
+    standing[0] = True   # the reference before any standstill: the first sample
+    ref = np.maximum.accumulate(np.where(standing, np.arange(n), 0))
+    return elevation_m - elevation_m[ref]
+
+
 def learned_windows(log: CheckedLog, vehicle: VehicleParams, estimator: Checkpoint, settings: LearnedSettings,
                     config: RlsSensorConfig = RlsSensorConfig()) -> LearnedWindows:
     """Every window the seq-to-one network runs on over ``log`` (see :func:`learned_trace`)."""
@@ -692,12 +720,15 @@ def learned_windows(log: CheckedLog, vehicle: VehicleParams, estimator: Checkpoi
     if n_m < n_steps:
         raise DataError(f"{log.name}: {log.t_s[-1] - log.t_s[0]:.1f} s is shorter than the network's "
                         f"{n_steps / rate_m:g} s window")
+    masked = resample_discrete(log.masked, log.rate_hz, rate_m)[:n_m]
+    if settings.elevation_reference == "standstill" and ELEVATION_INPUT in features and "speed_mps" in features:
+        i_e, i_v = features.index(ELEVATION_INPUT), features.index("speed_mps")
+        xr[:, i_e] = elevation_since_standstill(xr[:, i_e], xr[:, i_v], ~masked)
     crit_cols = {c: resample_discrete(log.signals[c], log.rate_hz, rate_m)[:n_m] for c in
                  ("gear", "clutch_engaged", "brake_pct") if c in log.signals}
     speed = xr[:, features.index("speed_mps")].astype(float) if "speed_mps" in \
         features else resample_continuous(log.signals["speed_mps"], log.rate_hz, rate_m)[:n_m]
     crit_cols["speed_mps"] = speed
-    masked = resample_discrete(log.masked, log.rate_hz, rate_m)[:n_m]
     ok = ~masked
     if settings.require_criteria:
         ok &= config.criteria_for(vehicle).mask(pd.DataFrame(crit_cols))

@@ -75,11 +75,12 @@ from hdvmass.estimation.supervised import average_samples
 from hdvmass.learning.checkpoint import Checkpoint
 from hdvmass.physics.vehicle import VehicleParams
 from hdvmass.sensor import rls_kernel as K
-from hdvmass.sensor.batch import (RLS_DERIVED_INPUTS, SUPERVISED_RLS, LearnedSettings, SupervisorSettings, learned_prior_std_kg,
-                                  learned_range_kg, rls_required)
+from hdvmass.sensor.batch import (ELEVATION_INPUT, RLS_DERIVED_INPUTS, SUPERVISED_RLS, LearnedSettings, SupervisorSettings,
+                                  learned_prior_std_kg, learned_range_kg, rls_required)
 from hdvmass.sensor.config import OMEGA_PER_RPM, RlsSensorConfig
 from hdvmass.sensor.log_check import dropout_jump, sample_bounds
 from hdvmass.sensor.plausibility import SUPERVISED_MAX_REL_STD, inside_network_range, vehicle_mass_plausible
+from hdvmass.sensor.pooled import STANDSTILL_MPS
 from hdvmass.sensor.recurrent_step import RecurrentStep
 from hdvmass.sensor.sample_clock import SampleClock
 
@@ -495,6 +496,9 @@ class LearnedStream(_ClockedStream):
         self._gear, self._band = crit.gear, crit.speed_band_kph
         self._crit_clutch, self._crit_brake = crit.clutch_engaged, crit.no_braking
         self._i_speed = self.features.index("speed_mps")
+        # the elevation above the last standstill, as the batch call (batch.elevation_since_standstill)
+        self._i_elev = (self.features.index(ELEVATION_INPUT) if ELEVATION_INPUT in self.features
+                        and settings.elevation_reference == "standstill" else -1)
         self._i_pedal = self.features.index("pedal_pct") if "pedal_pct" in self.features else -1
         self._range = learned_range_kg(estimator)
         self.start_mass_kg = 0.5 * (self._range[0] + self._range[1])
@@ -532,6 +536,7 @@ class LearnedStream(_ClockedStream):
         self._done_any = False
         self.last_window_kg = float("nan")
         self._last_raw = [0.0] * len(self._sources)   # the last good value of each source, to stand in for a gap
+        self._elev_ref = np.float32(0.0)
         # the block being averaged: each source's sum, whether it had a gap, whether the criteria's signals held
         self._last_in = [0.0] * len(self._sources)    # as _last_raw, at the input rate
         self._block_sum = [0.0] * len(self._sources)
@@ -546,6 +551,8 @@ class LearnedStream(_ClockedStream):
         # the sources and the criteria's signals (gear, clutch, brake; None where not logged or not a
         # criterion), read before anything changes, so that a value that is not a number is refused cleanly
         raw = [_value(sample, f) for f in self._sources]
+        if not self.settings.require_criteria:   # the bus network's windows: no gear needed, as in the batch call
+            return raw, (None, None, None)
         gear = _value(sample, "gear") if self._gear is not None else None
         clutch = _value(sample, "clutch_engaged") if self._crit_clutch and "clutch_engaged" in sample else None
         brake = _value(sample, "brake_pct") if self._crit_brake and "brake_pct" in sample else None
@@ -611,6 +618,10 @@ class LearnedStream(_ClockedStream):
             finite = False
             x = np.nan_to_num(x)
         speed = float(x[self._i_speed])
+        if self._i_elev >= 0:
+            if self._k == 0 or (finite and x[self._i_speed] <= STANDSTILL_MPS):
+                self._elev_ref = x[self._i_elev]
+            x[self._i_elev] -= self._elev_ref
         ok = finite and (not self.settings.require_criteria or self._ok(signals_ok, speed))
         n, k = self.settings.n_steps, self._k
         if self.rolling:
