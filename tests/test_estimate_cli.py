@@ -187,6 +187,10 @@ def _mutations(df: pd.DataFrame) -> dict[str, tuple[pd.DataFrame, str]]:
         "elevation in mm": (df.assign(elevation_m=250_000.0), "expected -500..6000 m above sea level"),
         "elevation in feet": (_graded(df).assign(elevation_m=lambda d: d["elevation_m"] / 0.3048),
                               "(the elevation in feet?)"),
+        # without the grade to compare with, feet show only on a steep road: 10 % reads 33 %
+        "elevation in feet, no grade": (_graded(df, amplitude=0.10).drop(columns="grade_rad")
+                                        .assign(elevation_m=lambda d: d["elevation_m"] / 0.3048),
+                                        "steeper than a road, expected at most 25 % (the elevation in feet?)"),
         "grade's sign turned": (_graded(df).assign(grade_rad=lambda d: -d["grade_rad"]),
                                 "(the grade's sign turned?); expected metres and radians, positive uphill"),
         "elevation constant on a graded road": (_graded(df).assign(elevation_m=312.0),
@@ -216,12 +220,12 @@ def _mutations(df: pd.DataFrame) -> dict[str, tuple[pd.DataFrame, str]]:
     }
 
 
-def _graded(df: pd.DataFrame, noise_m: float = 0.0, seed: int = 0) -> pd.DataFrame:
-    """``df`` on a rolling road (an edited log): grade +-4 % over a 1500 m period of the distance driven, and
-    the elevation it climbs to from 120 m, plus GNSS-like noise of ``noise_m`` std."""
+def _graded(df: pd.DataFrame, noise_m: float = 0.0, seed: int = 0, amplitude: float = 0.04) -> pd.DataFrame:
+    """``df`` on a rolling road (an edited log): grade +-4 % (``amplitude``) over a 1500 m period of the
+    distance driven, and the elevation it climbs to from 120 m, plus GNSS-like noise of ``noise_m`` std."""
     t, v = df["t_s"].to_numpy(), df["speed_mps"].to_numpy()
     x = np.r_[0.0, np.cumsum(0.5 * (v[1:] + v[:-1]) * np.diff(t))]
-    grade = 0.04 * np.sin(2 * np.pi * x / 1500.0)
+    grade = amplitude * np.sin(2 * np.pi * x / 1500.0)
     climb = np.r_[0.0, np.cumsum(0.5 * (v[1:] * np.sin(grade[1:]) + v[:-1] * np.sin(grade[:-1])) * np.diff(t))]
     z = 120.0 + climb + np.random.default_rng(seed).normal(0.0, noise_m, t.size)
     return df.assign(grade_rad=grade, elevation_m=z)
@@ -238,7 +242,8 @@ BAD_CASES = ["dead torque", "torque in kN m", "clock 4x fast", "speed as true/fa
              "time going back", "text in a number column", "grade in percent", "two runs", "no rows",
              "accelerometer in g", "accelerometer in g, no grade", "stuck torque", "never moves",
              "engine speed dropout of 1 s", "time as dates", "name with a space",
-             "gear a hair below 8", "pedal as a fraction", "elevation in feet", "grade's sign turned",
+             "gear a hair below 8", "pedal as a fraction", "elevation in feet", "elevation in feet, no grade",
+             "grade's sign turned",
              "elevation constant on a graded road"]
 
 
@@ -285,6 +290,15 @@ def test_an_elevation_that_follows_the_grade_passes(tmp_path, base_log, capsys, 
     # the same noisy height in feet is no clearer: passed too, where metres in feet without noise are refused
     _graded(base_log, noise_m).assign(elevation_m=lambda d: d["elevation_m"] / 0.3048).to_parquet(log, index=False)
     assert main(_estimate(log, "--method", "rls", "--json")) == (0 if noise_m > 1.0 else 2)
+
+
+@pytest.mark.parametrize("noise_m", [0.0, 15.0])
+def test_a_steep_road_in_metres_passes_without_its_grade(tmp_path, base_log, capsys, noise_m):
+    # a 10 % road, as steep as mountain passes get, with a GNSS height of up to 15 m noise: the fit over
+    # 200 m of road averages the noise out (the difference of two samples 200 m apart: 11 % std on it)
+    log = tmp_path / "steep.parquet"
+    _graded(base_log, noise_m, amplitude=0.10).drop(columns="grade_rad").to_parquet(log, index=False)
+    assert main(_estimate(log, "--method", "rls", "--json")) == 0, capsys.readouterr().err
 
 
 def test_short_nan_gap_is_masked_and_reported(tmp_path, base_log, capsys):

@@ -27,7 +27,9 @@ row (0-based position in the table as read) and what was expected:
   correlate by 0.8 or more): time stamps in another unit, or the
   accelerometer in g; an elevation that climbs by other than the integral of sin(grade)
   over the distance driven (0.5..2 x): elevation in feet, or the grade's
-  sign turned;
+  sign turned; an elevation steeper than a road, grade logged or not (over
+  25 % over 200 m driven, a least-squares fit): feet on a road of 7.6 % or
+  more;
 * a speed, engine speed, torque or accelerometer that holds one value over
   the whole log (stuck or dead; a speed of 0 throughout: a parked vehicle);
 * a dropout to 0 longer than ``max_gap_s`` (:data:`DROPOUT_LIMITS`);
@@ -472,6 +474,61 @@ def _elevation_matches_grade(sig: dict[str, np.ndarray], t: np.ndarray, name: st
             f"({lo:g}..{hi:g}){hint}; expected metres and radians, positive uphill")
 
 
+# the road's grade from the elevation alone: the least-squares slope of the elevation over the distance
+# driven, in windows of this much road (a fit, not two points: a GNSS height's noise averages out)
+ROAD_WINDOW_M = 200.0
+ROAD_WINDOW_MIN_ROWS = 10
+# steeper than any road a heavy vehicle drives (mountain passes reach 10-15 %; the simulated bus routes
+# 8.9 %): metres logged in feet read 3.28 x as steep
+ROAD_GRADE_MAX = 0.25
+
+
+def steepest_climb(sig: dict[str, np.ndarray], t: np.ndarray) -> tuple[float, int, int] | None:
+    """(grade, first row, last row) of the window of ROAD_WINDOW_M driven where the elevation's
+    least-squares slope over the distance is steepest, or None where the log drives less than one window."""
+    if not all(c in sig for c in ("elevation_m", "speed_mps")):
+        return None
+    v, z = np.clip(sig["speed_mps"], 0.0, None), sig["elevation_m"]
+    x = np.r_[0.0, np.cumsum(0.5 * (v[1:] + v[:-1]) * np.diff(t))]   # distance driven, trapezoidal
+    end = np.searchsorted(x, x + ROAD_WINDOW_M)   # each window: rows i .. end[i] - 1
+    starts = np.flatnonzero((end < x.size) & (end - np.arange(x.size) >= ROAD_WINDOW_MIN_ROWS))
+    if starts.size == 0:
+        return None
+    # window sums by cumulative sums, about each window's first sample (no cancellation over a long log)
+    stops = end[starts]
+    n = (stops - starts).astype(float)
+
+    def window_sum(a: np.ndarray) -> np.ndarray:
+        c = np.r_[0.0, np.cumsum(a)]
+        return c[stops] - c[starts]
+
+    sx, sz, sxx, sxz = window_sum(x), window_sum(z), window_sum(x * x), window_sum(x * z)
+    x0 = x[starts]
+    # moments about x0: sum (x - x0) = sx - n x0, sum (x - x0)^2 = sxx - 2 x0 sx + n x0^2, likewise x z
+    mx = sx - n * x0
+    mxx = sxx - 2.0 * x0 * sx + n * x0 * x0
+    mxz = sxz - x0 * sz
+    var = n * mxx - mx * mx
+    slope = np.where(var > 0.0, (n * mxz - mx * sz) / np.where(var > 0.0, var, 1.0), 0.0)
+    k = int(np.argmax(np.abs(slope)))
+    return float(slope[k]), int(starts[k]), int(stops[k] - 1)
+
+
+def _elevation_fits_a_road(sig: dict[str, np.ndarray], t: np.ndarray, name: str) -> None:
+    """The elevation climbs no steeper than a road, grade logged or not."""
+    found = steepest_climb(sig, t)
+    if found is None or abs(found[0]) <= ROAD_GRADE_MAX:
+        return
+    grade, first, last = found
+    hint = (" (the elevation in feet?)" if abs(grade) <= 3.28 * 0.15 else
+            " (the elevation in mm or cm, or the speed too low?)" if abs(grade) >= 2.0 else "")
+    raise DataError(
+        f"{name}: column 'elevation_m' {'climbs' if grade > 0 else 'falls'} {100 * abs(grade):.3g} % over "
+        f"{ROAD_WINDOW_M:g} m driven, rows "
+        f"{first}..{last} (t = {t[first]:g}..{t[last]:g} s): steeper than a road, expected at most "
+        f"{100 * ROAD_GRADE_MAX:g} %{hint}; expected metres above sea level and 'speed_mps' in m/s")
+
+
 def check_log(df: pd.DataFrame, vehicle: VehicleParams, required: Sequence[str], name: str = "log",
               max_gap_s: float = 0.2, optional: Sequence[str] = OPTIONAL) -> CheckedLog:
     """Check one run's table and return its signals; raises DataError naming column and row."""
@@ -538,6 +595,7 @@ def check_log(df: pd.DataFrame, vehicle: VehicleParams, required: Sequence[str],
     _plausible(signals, vehicle, name)
     _accel_matches_speed(signals, t, name)
     _elevation_matches_grade(signals, t, name)
+    _elevation_fits_a_road(signals, t, name)
     _not_stuck(signals, rate, name)
     if skipped.any():
         t, signals, masked = _fill_pauses(t, signals, masked, skipped, rate, name)
