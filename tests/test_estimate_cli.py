@@ -301,6 +301,17 @@ def test_a_steep_road_in_metres_passes_without_its_grade(tmp_path, base_log, cap
     assert main(_estimate(log, "--method", "rls", "--json")) == 0, capsys.readouterr().err
 
 
+def test_a_network_that_selects_no_windows_needs_no_gear(tmp_path, base_log, models, capsys):
+    # a network without a pedal input (the bus's) counts every window: its log needs no gear column, while
+    # the truck networks' windows are selected in top gear
+    log = tmp_path / "no_gear.parquet"
+    base_log.drop(columns="gear").assign(wind_mps=0.0).to_parquet(log, index=False)
+    assert main(_estimate(log, "--method", "lstm", "--model", str(models / "estimator_wind.pt"))) == 0, \
+        capsys.readouterr().err
+    assert main(_estimate(log, "--method", "lstm", "--model", str(models / "estimator_N4.pt"))) == 2
+    assert "missing column(s) ['gear']" in capsys.readouterr().err
+
+
 def test_short_nan_gap_is_masked_and_reported(tmp_path, base_log, capsys):
     df = base_log.copy()
     df.loc[1000:1004, "engine_speed_rpm"] = np.nan  # 0.1 s at 50 Hz

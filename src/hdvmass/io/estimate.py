@@ -245,8 +245,10 @@ def estimate_file(log_path: str | os.PathLike[str], vehicle: str, method: str, m
         settings = _model_settings(model, lambda: batch.LearnedSettings.from_checkpoint(ckpt))
         from hdvmass.dataprep.derived import source_columns
 
-        # a derived input (the slope of the speed) is computed from its logged source
-        needed = list(dict.fromkeys([*source_columns(ckpt.feature_names), "speed_mps", "gear"]))
+        # a derived input (the slope of the speed) is computed from its logged source; the gear only where
+        # it selects the windows (not for the bus network, whose every window counts)
+        needed = list(dict.fromkeys([*source_columns(ckpt.feature_names), "speed_mps",
+                                     *(["gear"] if settings.require_criteria else [])]))
         log = check_log(df, veh, needed, name, max_gap_s)
         trace = batch.learned_trace(log, veh, ckpt, settings, config)
     else:
