@@ -366,7 +366,7 @@ ELEVATION_FEATURES = ("speed_mps", "engine_torque_nm", "engine_speed_rpm", "elev
 
 @pytest.mark.parametrize("rate_hz", [10.0, 100.0])
 def test_a_network_reading_the_elevation_sees_the_same_inputs_at_any_height(truck, log_9t, rate_hz):
-    """The bus network's inputs include the elevation; it saw the climb since each cycle's start at rest, so
+    """The bus network's inputs include the elevation; it saw the climb since each run's start at rest, so
     the sensor gives it the elevation above the last standstill: a log 300 m higher gives the same estimate,
     the stream (fed 10 Hz or 100 Hz samples) as the batch call."""
     from hdvmass.sensor.simlogs import with_standstill

@@ -544,7 +544,7 @@ class LearnedSettings:
         written by ``train_estimator`` for the truck networks); None: rel_std.
     elevation_reference: what a network's elevation input is measured from:
         ``"standstill"`` (default), the elevation at the last standstill, as
-        the training cycles start at rest at 0 m
+        the training runs start at rest at 0 m
         (:func:`elevation_since_standstill`); ``"none"``: the log's elevation
         as it is (a network trained on absolute heights).
     """
@@ -677,8 +677,9 @@ ELEVATION_INPUT = "elevation_m"
 
 def elevation_since_standstill(elevation_m: np.ndarray, speed_mps: np.ndarray, usable: np.ndarray) -> np.ndarray:
     """The elevation above the last standstill (speed <= STANDSTILL_MPS at a usable sample) at or before each
-    sample; above the first sample before any. The bus network's training cycles each start at rest at
-    elevation 0 (the simulator's datum), so it learnt the climb since the stop, not a height above the sea:
+    sample; above the first sample before any. The bus network's training runs each start at rest at
+    elevation 0 (the simulator's datum), so it learnt a climb from a stop, not a height above the sea
+    (training runs on through the stops between a run's three cycles: docs/virtual_load_sensor.md):
     fed as the log has it, the 24 bus_test runs lifted by 300 m read 10.5 % off on average, up to 23 %, all
     reliable (benchmarks/bus_elevation_reference.py). Causal: the streams do the same sample by sample.
     float32 in and out, as the network's inputs."""
