@@ -1,6 +1,5 @@
 """The generate stage: Parquet tables with the schema, provenance, and seeded noise."""
 
-import copy
 import hashlib
 import re
 import subprocess

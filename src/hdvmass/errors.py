@@ -50,6 +50,21 @@ def os_error_line(exc: OSError) -> str:
     return f"{what}: {' -> '.join(repr(p) for p in paths)}" if paths else what
 
 
+# what a command reports as one line instead of a traceback: a user's mistake, or the file system's refusal
+USER_ERRORS = (HdvmassError, OSError)
+
+
+def report_user_error(exc: BaseException) -> int:
+    """Print ``exc`` (one of USER_ERRORS) as one ``error:`` line; the exit code: 2 for a bad input, 1 for
+    the file system's refusal (:func:`run_user_command`)."""
+    if isinstance(exc, HdvmassError):
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    assert isinstance(exc, OSError)
+    print(f"error: {os_error_line(exc)}", file=sys.stderr)
+    return 1
+
+
 def run_user_command(work: Callable[[], object]) -> int:
     """Run ``work``; a user error prints one clear line and exits 2, never a traceback.
 
@@ -64,10 +79,6 @@ def run_user_command(work: Callable[[], object]) -> int:
     """
     try:
         work()
-    except HdvmassError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    except OSError as exc:
-        print(f"error: {os_error_line(exc)}", file=sys.stderr)
-        return 1
+    except USER_ERRORS as exc:
+        return report_user_error(exc)
     return 0

@@ -18,8 +18,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import sys
-
 import hydra
 from omegaconf import DictConfig
 
@@ -29,18 +27,15 @@ CONF_DIR = str(Path(__file__).resolve().parents[2] / "conf")
 
 @hydra.main(config_path=CONF_DIR, config_name="estimator_sweep", version_base="1.3")
 def main(cfg: DictConfig) -> float:
-    from hdvmass.errors import HdvmassError, os_error_line
+    from hdvmass.errors import USER_ERRORS, report_user_error
     from hdvmass.io.sweep import run_sweep_job
 
     try:
         return run_sweep_job(cfg)
-    except HdvmassError as exc:
-        # a user's mistake: one line, as every other command gives it, instead of Hydra's job traceback
-        print(f"error: {exc}", file=sys.stderr)
-        raise SystemExit(2) from None
-    except OSError as exc:   # a full disk, a folder without permission (hdvmass.errors.run_user_command)
-        print(f"error: {os_error_line(exc)}", file=sys.stderr)
-        raise SystemExit(1) from None
+    except USER_ERRORS as exc:
+        # one line, as every other command gives it, instead of Hydra's job traceback (the job's value is
+        # the sweep's objective, so run_user_command, which returns an exit code, does not fit here)
+        raise SystemExit(report_user_error(exc)) from None
 
 
 if __name__ == "__main__":

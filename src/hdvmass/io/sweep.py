@@ -70,8 +70,7 @@ class MlflowSweepCallback(_HydraCallback):  # type: ignore[misc]
         return {"_context": None, "_parent": None}
 
     def on_multirun_start(self, config: Any, **kwargs: Any) -> None:
-        import sys
-
+        from hdvmass.errors import report_user_error
         from hdvmass.io.tracking import ensure_database, sweep_parent
 
         sweep = _sweep_section(config)
@@ -82,8 +81,7 @@ class MlflowSweepCallback(_HydraCallback):  # type: ignore[misc]
             try:
                 prepared_folder(sweep)
             except ConfigError as exc:
-                print(f"error: {exc}", file=sys.stderr)
-                raise SystemExit(2) from None
+                raise SystemExit(report_user_error(exc)) from None
         uri = ensure_database()
         self._context = sweep_parent(
             str(sweep.get("experiment") or DEFAULT_SWEEP_EXPERIMENT),

@@ -478,8 +478,8 @@ def _elevation_matches_grade(sig: dict[str, np.ndarray], t: np.ndarray, name: st
 # driven, in windows of this much road (a fit, not two points: a GNSS height's noise averages out)
 ROAD_WINDOW_M = 200.0
 ROAD_WINDOW_MIN_ROWS = 10
-# steeper than any road a heavy vehicle drives (mountain passes reach 10-15 %; the simulated bus routes
-# 8.9 %): metres logged in feet read 3.28 x as steep
+# steeper than any road a heavy vehicle drives (mountain passes reach 10-15 %; the simulated bus routes'
+# steepest 200 m 8.1 %, benchmarks/log_check_datasets.py): metres logged in feet read 3.28 x as steep
 ROAD_GRADE_MAX = 0.25
 
 

@@ -537,13 +537,21 @@ class LearnedStream(_ClockedStream):
         self.last_window_kg = float("nan")
         self._last_raw = [0.0] * len(self._sources)   # the last good value of each source, to stand in for a gap
         self._elev_ref = np.float32(0.0)
-        # the block being averaged: each source's sum, whether it had a gap, whether the criteria's signals held
         self._last_in = [0.0] * len(self._sources)    # as _last_raw, at the input rate
+        self._clear_block()
+        self._held = Estimate(self.start_mass_kg, self._prior_std, False)
+
+    def _clear_block(self) -> None:
+        # the block being averaged: each source's sum, whether it had a gap, whether the criteria's signals held
         self._block_sum = [0.0] * len(self._sources)
         self._block_gap = [False] * len(self._sources)
-        self._block_ok = True
-        self._n_block = 0
-        self._held = Estimate(self.start_mass_kg, self._prior_std, False)
+        self._block_ok, self._n_block = True, 0
+
+    def _is_gap(self, i: int, value: float, last: float, drop: float) -> bool:
+        # a gap in source i: NaN, outside the physical range, or a dropout to 0 from ``last`` by more than
+        # ``drop`` (RlsStream's guard_sample)
+        lo, hi = self._bounds[i]
+        return not lo <= value <= hi or (value == 0.0 and abs(last) > drop)
 
     _Criteria = tuple[float | None, float | None, float | None]
 
@@ -582,10 +590,9 @@ class LearnedStream(_ClockedStream):
         raw, criteria = self._read(sample)
         if self.block == 1:
             return self._step(raw, self._signals_ok(criteria))
-        # a gap at the input rate, as _step guards at the network's: NaN, outside the range, a dropout to 0
+        # a gap at the input rate, as _step guards at the network's
         for i, value in enumerate(raw):
-            lo, hi = self._bounds[i]
-            if not lo <= value <= hi or (value == 0.0 and abs(self._last_in[i]) > self._drop_in[i]):
+            if self._is_gap(i, value, self._last_in[i], self._drop_in[i]):
                 self._block_gap[i] = True
             else:
                 self._last_in[i] = value
@@ -596,18 +603,14 @@ class LearnedStream(_ClockedStream):
             return self._held
         mean = [math.nan if gap else total / self.block for total, gap in zip(self._block_sum, self._block_gap)]
         self._held = self._step(mean, self._block_ok)
-        self._block_sum = [0.0] * len(self._sources)
-        self._block_gap = [False] * len(self._sources)
-        self._block_ok, self._n_block = True, 0
+        self._clear_block()
         return self._held
 
     def _step(self, raw: list[float], signals_ok: bool) -> Estimate:
         # one sample at the network's rate
         finite = True
         for i, value in enumerate(raw):
-            lo, hi = self._bounds[i]
-            # a gap: NaN, outside the physical range, or a dropout to 0 (RlsStream's guard_sample)
-            if not lo <= value <= hi or (value == 0.0 and abs(self._last_raw[i]) > self._drop[i]):
+            if self._is_gap(i, value, self._last_raw[i], self._drop[i]):
                 raw[i] = self._last_raw[i]
                 finite = False
             self._last_raw[i] = raw[i]
