@@ -102,14 +102,17 @@ stages:
       - src/hdvmass/io/preprocess.py
       - src/hdvmass/io/json_safe.py
       - src/hdvmass/io/tracking.py
+      - src/hdvmass/io/supervisor_params.py
       - src/hdvmass/io/train_supervisor.py
       - src/hdvmass/learning/__init__.py
       - src/hdvmass/learning/checkpoint.py
       - src/hdvmass/learning/metrics.py
       - src/hdvmass/learning/models.py
+      - src/hdvmass/learning/net_config.py
       - src/hdvmass/learning/normalise.py
       - src/hdvmass/learning/supervisor_data.py
       - src/hdvmass/learning/train.py
+      - src/hdvmass/learning/train_config.py
     params:
       - supervisor
       - rls
@@ -146,8 +149,10 @@ stages:
       - src/hdvmass/learning/estimator_eval.py
       - src/hdvmass/learning/metrics.py
       - src/hdvmass/learning/models.py
+      - src/hdvmass/learning/net_config.py
       - src/hdvmass/learning/normalise.py
       - src/hdvmass/learning/train.py
+      - src/hdvmass/learning/train_config.py
     params:
       - train_estimator
       - preprocess.truck
@@ -190,6 +195,7 @@ stages:
       - src/hdvmass/io/json_safe.py
       - src/hdvmass/io/parquet.py
       - src/hdvmass/io/preprocess.py
+      - src/hdvmass/io/supervisor_params.py
       - src/hdvmass/io/tracking.py
       - src/hdvmass/io/train_estimator.py
       - src/hdvmass/io/train_supervisor.py

@@ -617,3 +617,23 @@ def test_out_replaces_atomically_keeping_permissions_and_links(tmp_path, base_lo
     fresh = tmp_path / "fresh.csv"
     assert main(_estimate(log, "--method", "rls", "--out", str(fresh))) == 0
     assert stat.S_IMODE(fresh.stat().st_mode) == 0o644
+
+
+def test_the_rls_path_and_the_settings_checks_do_not_load_torch(tmp_path, base_log):
+    # PyTorch takes 1.5-3 s to import here: the CLI's model-free method and `compose-params` must not pay it
+    import subprocess
+    import sys
+
+    log = tmp_path / "log.parquet"
+    base_log.to_parquet(log, index=False)
+    code = (
+        "import sys\n"
+        "from hdvmass.cli import main\n"
+        f"assert main(['estimate', {str(log)!r}, '--vehicle', 'truck', '--method', 'rls', "
+        f"'--out', {str(tmp_path / 'est.parquet')!r}]) == 0\n"
+        f"assert main(['compose-params', '--out', {str(tmp_path / 'params.yaml')!r}]) == 0\n"
+        "print('torch' in sys.modules)\n"
+    )
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert run.stdout.strip().splitlines()[-1] == "False", run.stdout + run.stderr
+    assert (tmp_path / "est.parquet").is_file() and (tmp_path / "params.yaml").is_file()

@@ -24,7 +24,7 @@ def check_params(params: dict[str, Any]) -> None:
     from hdvmass.io.preprocess import preprocess_settings
     from hdvmass.io.rls_label import LABELS, SUPERVISOR_INPUTS, rls_settings
     from hdvmass.io.train_estimator import calibration_jobs
-    from hdvmass.io.train_supervisor import supervisor_settings
+    from hdvmass.io.supervisor_params import supervisor_settings
     from hdvmass.learning.estimator_config import estimator_specs
 
     cfg, _, _ = preprocess_settings(params)   # generate's settings included

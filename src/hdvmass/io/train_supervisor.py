@@ -19,7 +19,7 @@ import pyarrow.parquet as pq
 import torch
 
 from hdvmass.dataprep.tables import to_wide
-from hdvmass.errors import ConfigError, require_number
+from hdvmass.errors import ConfigError
 from hdvmass.estimation.labelling import estimate_mass_and_regressors, excitation_features
 from hdvmass.estimation.regressors import REQUIRED
 from hdvmass.estimation.supervised import average_samples, rls_started, supervised_estimate
@@ -27,6 +27,7 @@ from hdvmass.io import tracking
 from hdvmass.io.json_safe import finite_or_none
 from hdvmass.io.parquet import read_dataset, scenario_table
 from hdvmass.io.preprocess import criteria_from_params
+from hdvmass.io.supervisor_params import average_reliable_s, supervisor_settings
 from hdvmass.learning.checkpoint import load_checkpoint, save_checkpoint
 from hdvmass.learning.metrics import binary_metrics
 from hdvmass.learning.models import NetConfig, parameter_count_thesis, parameter_count_torch
@@ -186,49 +187,6 @@ def _train_variant(job: tuple) -> tuple[str, dict[str, Any]]:
     supervisor_figures(figures_dir, variant, res.history, xs["test"], ys["test"], predict(res.model, xs["test"]),
                        arr, norm, inputs, thr, wltc_trace)
     return variant, result
-
-
-def supervisor_settings(sp: Any) -> dict[str, Any]:
-    """``params['supervisor']``, every value checked before any data is read or any variant trains."""
-    if not isinstance(sp, dict):
-        raise ConfigError("params: required key 'supervisor' is missing")
-    missing = [k for k in ("rate_hz", "net", "train", "target_precision", "start_mass_kg", "unseen_dataset",
-                           "wltc_dataset", "variants") if k not in sp]
-    if missing:
-        raise ConfigError(f"supervisor: required key(s) {missing} missing")
-    n_jobs = sp.get("n_jobs", 1)
-    if isinstance(n_jobs, bool) or not isinstance(n_jobs, int) or n_jobs < 1:
-        raise ConfigError(f"supervisor.n_jobs = {n_jobs!r} is invalid: must be an integer >= 1")
-    for key, lo, hi, expected in (("rate_hz", 0.0, 1000.0, "a rate 0 < Hz <= 1000"),
-                                  ("target_precision", 0.0, 1.0, "a precision 0 < p <= 1"),
-                                  ("start_mass_kg", 0.0, 1e6, "a mass in kg > 0")):
-        require_number(sp[key], f"supervisor.{key}", lo, hi, expected)
-    for key in ("net", "train"):
-        if not isinstance(sp[key], dict):
-            raise ConfigError(f"supervisor.{key} = {sp[key]!r}: expected a mapping")
-    NetConfig.from_dict(dict(sp["net"]))
-    TrainConfig.from_dict(dict(sp["train"]))
-    average_reliable_s(sp)
-    variants = sp["variants"]
-    if not isinstance(variants, dict) or not variants:
-        raise ConfigError(f"supervisor.variants = {variants!r}: expected a mapping of variant names to settings")
-    for variant, vcfg in variants.items():
-        where = f"supervisor.variants.{variant}"
-        if not isinstance(vcfg, dict) or "train_dataset" not in vcfg or "inputs" not in vcfg:
-            raise ConfigError(f"{where} = {vcfg!r}: expected a mapping with train_dataset and inputs")
-        inputs = vcfg["inputs"]
-        if not isinstance(inputs, list) or not inputs or not all(isinstance(c, str) for c in inputs):
-            raise ConfigError(f"{where}.inputs = {inputs!r}: expected a non-empty list of column names")
-    return sp
-
-
-def average_reliable_s(sp: dict[str, Any]) -> float:
-    """``supervisor.average_reliable_s``, checked: seconds of reliable time the supervised estimate averages."""
-    value = sp.get("average_reliable_s")
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value) or value < 0:
-        raise ConfigError(f"supervisor.average_reliable_s = {value!r} is invalid: expected seconds >= 0 "
-                          "(0: the latest reliable RLS estimate, thesis figure 4.1)")
-    return float(value)
 
 
 def scores(proba: np.ndarray, y: np.ndarray, thr: float) -> dict[str, float]:

@@ -25,8 +25,8 @@ from typing import Any
 
 from hdvmass.errors import ConfigError
 from hdvmass.learning.estimator_data import INPUT_SCALINGS, steps_per_window
-from hdvmass.learning.models import NetConfig
-from hdvmass.learning.train import TrainConfig
+from hdvmass.learning.net_config import NetConfig
+from hdvmass.learning.train_config import TrainConfig
 
 __all__ = [
     "BUS_NETWORK",

@@ -19,13 +19,15 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from hdvmass.errors import ConfigError, DataError
-from hdvmass.learning.checkpoint import Checkpoint
 from hdvmass.learning.normalise import MinMaxNormaliser
-from hdvmass.learning.train import predict
+
+if TYPE_CHECKING:  # torch only where a network runs
+    from hdvmass.learning.checkpoint import Checkpoint
 
 __all__ = [
     "INPUT_SCALINGS",
@@ -207,6 +209,8 @@ def predict_mass_kg(checkpoint: Checkpoint, x_physical: np.ndarray, batch_size: 
             f"predict_mass_kg: expected windows shaped (n_windows, n_steps, {n_features})"
             f" with features {list(checkpoint.feature_names)}, got {np.asarray(x_physical).shape}"
         )
+    from hdvmass.learning.train import predict  # torch: imported where a network runs
+
     z = checkpoint.input_normaliser.transform(x.astype(np.float32))
     y = predict(checkpoint.model, z, batch_size=batch_size)
     return checkpoint.label_normaliser.inverse(y.astype(np.float64))

@@ -25,7 +25,7 @@ from __future__ import annotations
 import math
 import numbers
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pandas as pd
@@ -37,18 +37,32 @@ from hdvmass.errors import ConfigError, DataError
 from hdvmass.estimation import rls
 from hdvmass.estimation.labelling import excitation_features
 from hdvmass.estimation.regressors import REQUIRED as RLS_REQUIRED
-from hdvmass.estimation.regressors import RegressorConfig
-from hdvmass.estimation.regressors import Regressors, compute_regressors
+from hdvmass.estimation.regressors import (
+    RegressorConfig,
+    Regressors,
+    compute_regressors,
+)
 from hdvmass.estimation.supervised import average_samples, supervised_estimate
-from hdvmass.learning.checkpoint import Checkpoint
 from hdvmass.physics.vehicle import VehicleParams
 from hdvmass.sensor.calibration import RelStdModel
 from hdvmass.sensor.config import RlsSensorConfig, derivative_window_samples
 from hdvmass.sensor.log_check import CheckedLog
-from hdvmass.sensor.plausibility import (SUPERVISED_MAX_REL_STD, implausible_mass_note, inside_network_range,
-                                         vehicle_mass_plausible)
-from hdvmass.sensor.pooled import STANDSTILL_MPS, offset_from_sums, pooled_fit, pooled_sums
+from hdvmass.sensor.plausibility import (
+    SUPERVISED_MAX_REL_STD,
+    implausible_mass_note,
+    inside_network_range,
+    vehicle_mass_plausible,
+)
+from hdvmass.sensor.pooled import (
+    STANDSTILL_MPS,
+    offset_from_sums,
+    pooled_fit,
+    pooled_sums,
+)
 from hdvmass.sensor.slip import slip_acceleration_mps2
+
+if TYPE_CHECKING:  # torch only where a network runs
+    from hdvmass.learning.checkpoint import Checkpoint
 
 __all__ = ["THESIS_RLS", "SUPERVISED_RLS", "EstimateTrace", "LearnedSettings", "RlsCore", "SupervisorSettings",
            "LearnedWindows",

@@ -12,16 +12,18 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from hdvmass.errors import ConfigError, DataError, require_number
-from hdvmass.learning.checkpoint import Checkpoint
 from hdvmass.physics.effects import Effects
 from hdvmass.physics.vehicle import VehicleParams
 from hdvmass.scenarios.catalogues import EstimatorSpec as CatalogueSpec
 from hdvmass.sensor.calibration import RelStdModel, fit_rel_std_model
+
+if TYPE_CHECKING:  # torch only where a network runs
+    from hdvmass.learning.checkpoint import Checkpoint
 
 __all__ = ["CalibrationDesign", "calibrate_estimator"]
 
