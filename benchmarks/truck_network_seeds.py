@@ -27,10 +27,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from truck_rate_seeds import _compose, _run, _without_nulls  # noqa: E402
+from truck_rate_seeds import train_job  # noqa: E402
 
 from hdvmass.config import load_params  # noqa: E402
-from hdvmass.io.params_file import write_params  # noqa: E402
 
 NETWORKS = ("N1", "N2", "N3", "N4")
 
@@ -60,24 +59,8 @@ def worst_window(model: Path, prepared: Path) -> dict:
 
 def train_and_test(seed: int, networks: list[str], prepared: Path, work: Path) -> list[dict]:
     job = work / f"seed{seed}"
-    params = job / "params.yaml"
     overrides = [f"train_estimator.seed={seed}", f"train_estimator.networks=[{','.join(networks)}]"]
-    composed = _compose(overrides)
-    if (job / "train_estimator.json").exists():
-        # a finished seed is reused only for the same composition (overrides, conf/)
-        if _without_nulls(load_params(params)) != _without_nulls(composed):
-            raise SystemExit(f"{job}: finished with other parameters than {overrides} compose to now; "
-                             "delete the folder to retrain it")
-    else:
-        job.mkdir(parents=True, exist_ok=True)
-        write_params(params, composed)
-        print(f"train {', '.join(networks)} on seed {seed}", file=sys.stderr, flush=True)
-        _run([sys.executable, str(ROOT / "stages" / "train_estimator.py"), "--params", "params.yaml",
-              "--prepared", str(prepared), "--models", "models", "--metrics", "train_estimator.json"],
-             job / "train.log", cwd=job)
-    if not (job / "test.json").exists():
-        _run([sys.executable, "-m", "hdvmass.cli", "estimator-test", "--models", str(job / "models"),
-              "--prepared", str(prepared), "--json", str(job / "test.json")], job / "test.log")
+    train_job(job, overrides, prepared, f"{', '.join(networks)} on seed {seed}")
     trained = json.loads((job / "train_estimator.json").read_text())["networks"]
     test = json.loads((job / "test.json").read_text())
     rows = []

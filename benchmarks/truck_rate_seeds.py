@@ -123,28 +123,35 @@ def torque_floor_t1_t4(model: Path, prepared: Path, raw: Path) -> dict:
                              "torque_implied_error_pct": float(gain[i] * k[i] * 100.0)}}
 
 
-def train_and_test(rate: int, seed: int, prepared: Path, work: Path, extra: list[str], raw: Path) -> dict:
-    job = work / f"n4_{rate}hz_seed{seed}"
+def train_job(job: Path, overrides: list[str], prepared: Path, what: str) -> dict:
+    """Train the networks ``overrides`` compose to in ``job`` with the stage, test them with ``hdvmass
+    estimator-test`` (``job/test.json``); returns the composition. A finished job is reused only for the same
+    composition (overrides, conf/ and the configured seed)."""
     params = job / "params.yaml"
-    overrides = [f"preprocess.truck.rate_hz={rate}", f"train_estimator.truck.max_epochs={MAX_EPOCHS[rate]}",
-                 f"train_estimator.seed={seed}", "train_estimator.networks=[N4]", *extra]
-    model = job / "models" / "estimator_N4.pt"
     composed = _compose(overrides)
     if (job / "train_estimator.json").exists():
-        # a finished job is reused only for the same composition (overrides, conf/ and the configured seed)
         if _without_nulls(load_params(params)) != _without_nulls(composed):
             raise SystemExit(f"{job}: finished with other parameters than {overrides} compose to now; delete the "
                              "folder to retrain it, or give these overrides their own --work folder")
     else:
         job.mkdir(parents=True, exist_ok=True)
         write_params(params, composed)
-        print(f"train N4 at {rate} Hz, seed {seed}", file=sys.stderr, flush=True)
+        print(f"train {what}", file=sys.stderr, flush=True)
         _run([sys.executable, str(ROOT / "stages" / "train_estimator.py"), "--params", "params.yaml",
               "--prepared", str(prepared), "--models", "models", "--metrics", "train_estimator.json"],
              job / "train.log", cwd=job)
     if not (job / "test.json").exists():
         _run([sys.executable, "-m", "hdvmass.cli", "estimator-test", "--models", str(job / "models"),
               "--prepared", str(prepared), "--json", str(job / "test.json")], job / "test.log")
+    return composed
+
+
+def train_and_test(rate: int, seed: int, prepared: Path, work: Path, extra: list[str], raw: Path) -> dict:
+    job = work / f"n4_{rate}hz_seed{seed}"
+    overrides = [f"preprocess.truck.rate_hz={rate}", f"train_estimator.truck.max_epochs={MAX_EPOCHS[rate]}",
+                 f"train_estimator.seed={seed}", "train_estimator.networks=[N4]", *extra]
+    model = job / "models" / "estimator_N4.pt"
+    composed = train_job(job, overrides, prepared, f"N4 at {rate} Hz, seed {seed}")
     if not (job / "grid.json").exists():
         # the grid's logs simulate the effects the training data had
         spread = ["--engine-torque-spread"] if composed["effects"].get("engine_torque_spread") else []
