@@ -637,3 +637,20 @@ def test_the_rls_path_and_the_settings_checks_do_not_load_torch(tmp_path, base_l
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert run.stdout.strip().splitlines()[-1] == "False", run.stdout + run.stderr
     assert (tmp_path / "est.parquet").is_file() and (tmp_path / "params.yaml").is_file()
+
+
+def test_a_reader_that_goes_away_is_not_an_error(tmp_path, base_log):
+    # `hdvmass estimate ... | head -1`: the summary has nowhere to go, the per-sample file is still written
+    import subprocess
+    import sys
+
+    log = tmp_path / "log.parquet"
+    base_log.to_parquet(log, index=False)
+    out = tmp_path / "est.parquet"
+    proc = subprocess.Popen([sys.executable, "-m", "hdvmass.cli", "estimate", str(log), "--vehicle", "truck",
+                             "--method", "rls", "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    proc.stdout.close()  # the reader is gone before the command prints
+    err = proc.stderr.read().decode()
+    assert proc.wait() == 1
+    assert err == "", err
+    assert len(pd.read_parquet(out)) == len(base_log)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import sys
 from collections.abc import Callable
 
@@ -79,6 +80,22 @@ def run_user_command(work: Callable[[], object]) -> int:
     """
     try:
         work()
+        sys.stdout.flush()  # so that a reader who has gone shows here, not in the interpreter's exit
+    except BrokenPipeError:
+        # stdout's reader has gone (`| head`): nothing left to tell it, and no error to report; what the
+        # command wrote to files is complete. Point stdout at the null device so the exit's flush is quiet.
+        _silence_stdout()
+        return 1
     except USER_ERRORS as exc:
         return report_user_error(exc)
     return 0
+
+
+def _silence_stdout() -> None:
+    try:
+        fd = sys.stdout.fileno()
+    except (AttributeError, OSError, ValueError):  # a captured or replaced stdout has no descriptor
+        return
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(devnull, fd)
+    os.close(devnull)
