@@ -27,7 +27,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from truck_rate_seeds import train_job  # noqa: E402
+from truck_rate_seeds import t1_t4_windows, train_job  # noqa: E402
 
 from hdvmass.config import load_params  # noqa: E402
 
@@ -38,23 +38,14 @@ def worst_window(model: Path, prepared: Path) -> dict:
     """The network's worst T1-T4 window over the loads in its range: segment, mass, error, the run's gain error."""
     import numpy as np
 
-    from hdvmass.evaluation.torque_floor import run_gains
-    from hdvmass.io.evaluate import predict_windows
-    from hdvmass.io.parquet import read_metadata
     from hdvmass.io.train_estimator import _load_estimator
-    from hdvmass.learning.estimator_eval import in_range
 
-    test = prepared / "truck_test.parquet"
-    ckpt = _load_estimator(model)
-    m, m_hat, _, extra = predict_windows(ckpt, test, ("segment", "scenario_id", "t_s"))
-    gain = run_gains(extra["scenario_id"], read_metadata(test)["scenarios"], str(test))
-    lo, hi = float(ckpt.label_normaliser.x_min[0]), float(ckpt.label_normaliser.x_max[0])
-    seg = extra["segment"].astype(int)
-    sel = in_range(m, lo, hi) & (seg <= 4)
-    err = (m_hat[sel] / m[sel] - 1.0) * 100.0
+    w = t1_t4_windows(_load_estimator(model), prepared)
+    sel = w["sel"]
+    m, err = w["m"][sel], (w["m_hat"][sel] / w["m"][sel] - 1.0) * 100.0
     i = int(np.argmax(np.abs(err)))
-    return {"segment": f"T{seg[sel][i]}", "mass_kg": float(m[sel][i]), "error_pct": float(err[i]),
-            "torque_gain_error_pct": float(gain[sel][i] * 100.0)}
+    return {"segment": f"T{w['segment'][sel][i]}", "mass_kg": float(m[i]), "error_pct": float(err[i]),
+            "torque_gain_error_pct": float(w["gain"][sel][i] * 100.0)}
 
 
 def train_and_test(seed: int, networks: list[str], prepared: Path, work: Path) -> list[dict]:

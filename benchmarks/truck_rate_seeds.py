@@ -88,27 +88,40 @@ def prepared_dir(rate: int, configured_rate: float, work: Path, data: Path) -> P
     return out
 
 
+def t1_t4_windows(ckpt, prepared: Path) -> dict:
+    """A truck network's test windows (``prepared/truck_test.parquet``, as ``evaluate`` reads them): true and
+    estimated mass, the run's torque gain error, the segment, the windows' ``extra`` columns, and ``sel``:
+    the T1-T4 windows over the loads in the network's range."""
+    from hdvmass.evaluation.torque_floor import run_gains
+    from hdvmass.io.evaluate import predict_windows
+    from hdvmass.io.parquet import read_metadata
+    from hdvmass.learning.estimator_eval import in_range
+
+    test = prepared / "truck_test.parquet"
+    m, m_hat, _, extra = predict_windows(ckpt, test, ("segment", "scenario_id", "t_s"))
+    meta = read_metadata(test)
+    seg = extra["segment"].astype(int)
+    lo, hi = float(ckpt.label_normaliser.x_min[0]), float(ckpt.label_normaliser.x_max[0])
+    return {"m": m, "m_hat": m_hat, "gain": run_gains(extra["scenario_id"], meta["scenarios"], str(test)),
+            "segment": seg, "extra": extra, "sequence_s": float(meta["sequence_s"]),
+            "sel": in_range(m, lo, hi) & (seg <= 4)}
+
+
 def torque_floor_t1_t4(model: Path, prepared: Path, raw: Path) -> dict:
     """N4's T1-T4 windows against the torque-implied mass m (1 + g k) (as ``evaluate`` reports them), and the
     worst window: which one, its error, the run's torque gain error g and the window's sensitivity k."""
     import numpy as np
 
-    from hdvmass.evaluation.torque_floor import floor_summary, run_gains
+    from hdvmass.evaluation.torque_floor import floor_summary
     from hdvmass.io.evaluate import predict_windows, window_sensitivity
-    from hdvmass.io.parquet import read_metadata
     from hdvmass.io.train_estimator import _load_estimator
-    from hdvmass.learning.estimator_eval import in_range
 
-    test = prepared / "truck_test.parquet"
     ckpt = _load_estimator(model)
-    m, m_hat, _, extra = predict_windows(ckpt, test, ("segment", "scenario_id", "t_s"))
-    meta = read_metadata(test)
-    gain = run_gains(extra["scenario_id"], meta["scenarios"], str(test))
-    k = window_sensitivity(raw / "truck_test.parquet", extra["scenario_id"], extra["t_s"],
-                            float(meta["sequence_s"]), m)
-    lo, hi = float(ckpt.label_normaliser.x_min[0]), float(ckpt.label_normaliser.x_max[0])
-    sel = in_range(m, lo, hi) & (extra["segment"].astype(int) <= 4)
-    m, m_hat, gain, k, seg = m[sel], m_hat[sel], gain[sel], k[sel], extra["segment"].astype(int)[sel]
+    w = t1_t4_windows(ckpt, prepared)
+    k = window_sensitivity(raw / "truck_test.parquet", w["extra"]["scenario_id"], w["extra"]["t_s"],
+                           w["sequence_s"], w["m"])
+    sel = w["sel"]
+    m, m_hat, gain, k, seg = w["m"][sel], w["m_hat"][sel], w["gain"][sel], k[sel], w["segment"][sel]
     err = (m_hat / m - 1.0) * 100.0
     i = int(np.argmax(np.abs(err)))
     # eval-mode error on N4's own training windows, against its validation error: over-fitting or not
