@@ -40,7 +40,6 @@ from tqdm.auto import tqdm
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
-from hdvmass.estimation.regressors import RegressorConfig  # noqa: E402
 from hdvmass.physics.effects import Effects  # noqa: E402
 from hdvmass.physics.vehicle import VehicleParams  # noqa: E402
 from hdvmass.sensor import batch  # noqa: E402

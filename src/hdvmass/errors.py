@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import os
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 
 from pydantic import ValidationError
 
@@ -27,6 +27,15 @@ def require_number(value: object, key: str, lo: float, hi: float, expected: str)
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not lo < value <= hi:
         raise ConfigError(f"{key} = {value!r}: expected {expected}")
     return float(value)
+
+
+def reject_unknown_keys(where: str, keys: Iterable[object], allowed: Iterable[str]) -> None:
+    """A ConfigError ``where: unknown key(s) [...]; allowed keys are [...]`` when ``keys`` holds a name
+    outside ``allowed`` (a misspelt option must not fall back to its default without a word)."""
+    allowed_set = set(allowed)
+    unknown = sorted(str(k) for k in set(keys) - allowed_set)
+    if unknown:
+        raise ConfigError(f"{where}: unknown key(s) {unknown}; allowed keys are {sorted(allowed_set)}")
 
 
 def format_validation_error(exc: ValidationError, prefix: str = "") -> str:

@@ -46,7 +46,6 @@ theta <= 0 or tiny maps to ``mass_max_kg``, see :func:`mass_from_theta`.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
 from typing import Any, Protocol, TypeVar, runtime_checkable

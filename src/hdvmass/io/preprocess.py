@@ -12,7 +12,7 @@ from tqdm import tqdm
 from hdvmass.config import GenerateConfig, generate_config
 from hdvmass.dataprep.derived import DEFAULT_WINDOW_S, DERIVED
 from hdvmass.dataprep.prepare import Criteria, minmax_stats, prepare_sequences, prepare_supervisor
-from hdvmass.errors import ConfigError, require_number
+from hdvmass.errors import ConfigError, reject_unknown_keys, require_number
 from hdvmass.io.atomic import StagedOutputs
 from hdvmass.io.parquet import read_dataset, scenario_table, write_dataset
 from hdvmass.scenarios.catalogues import BusSpec, CycleTestSpec, EstimatorSpec, SupervisorSpec
@@ -24,10 +24,7 @@ def criteria_from_params(raw: dict[str, Any], cfg: GenerateConfig | None = None)
     against the vehicles of the supervisor datasets it selects from."""
     if not isinstance(raw, dict):
         raise ConfigError(f"preprocess.criteria = {raw!r}: expected a mapping")
-    known = list(Criteria.__dataclass_fields__)
-    unknown = sorted(set(raw) - set(known))
-    if unknown:
-        raise ConfigError(f"preprocess.criteria: unknown key(s) {unknown}; expected some of {known}")
+    reject_unknown_keys("preprocess.criteria", raw, Criteria.__dataclass_fields__)
     for key in ("clutch_engaged", "no_braking", "pedal_applied"):
         if key in raw and not isinstance(raw[key], bool):
             raise ConfigError(f"preprocess.criteria.{key} = {raw[key]!r}: expected true or false")

@@ -23,7 +23,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, fields
 from typing import Any
 
-from hdvmass.errors import ConfigError
+from hdvmass.errors import ConfigError, reject_unknown_keys
 from hdvmass.learning.estimator_data import INPUT_SCALINGS, steps_per_window
 from hdvmass.learning.net_config import NetConfig
 from hdvmass.learning.train_config import TrainConfig
@@ -141,10 +141,7 @@ def spec_from_block(
 ) -> EstimatorSpec:
     """One spec from a flat vehicle block (``where`` names it in errors, e.g. ``train_estimator.bus``)."""
     block = _mapping(block, where)
-    known = set(_NET_KEYS) | set(_TRAIN_KEYS) | set(DATA_KEYS)
-    unknown = sorted(set(block) - known)
-    if unknown:
-        raise ConfigError(f"{where}: unknown key(s) {unknown}; allowed keys are {sorted(known)}")
+    reject_unknown_keys(where, block, set(_NET_KEYS) | set(_TRAIN_KEYS) | set(DATA_KEYS))
     missing = [k for k in ("sequence_s", "rate_hz") if k not in block]
     if missing:
         raise ConfigError(f"{where}: required key(s) {missing} missing")
@@ -191,9 +188,7 @@ def network_names(params: Mapping[str, Any]) -> list[str]:
 def estimator_specs(params: Mapping[str, Any]) -> list[EstimatorSpec]:
     """One spec per network to train, validated before any data is read."""
     te = _mapping(params.get("train_estimator"), "params.train_estimator")
-    unknown = sorted(set(te) - set(GLOBAL_KEYS))
-    if unknown:
-        raise ConfigError(f"train_estimator: unknown key(s) {unknown}; allowed keys are {sorted(GLOBAL_KEYS)}")
+    reject_unknown_keys("train_estimator", te, GLOBAL_KEYS)
     pp = _mapping(params.get("preprocess"), "params.preprocess")
     specs = []
     for name in network_names(params):

@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
-from hdvmass.errors import ConfigError
+from hdvmass.errors import ConfigError, reject_unknown_keys
 
 __all__ = ["CELLS", "ESTIMATOR_NET", "GATES_PER_CELL", "N_OUTPUTS", "NetConfig", "SUPERVISOR_NET"]
 
@@ -72,10 +72,7 @@ class NetConfig:
         """Build from a plain mapping (Hydra/params.yaml, checkpoint metadata)."""
         if not isinstance(data, dict):
             raise ConfigError(f"NetConfig: expected a mapping, got {type(data).__name__}")
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise ConfigError(f"NetConfig: unknown key(s) {unknown}; allowed keys are {sorted(known)}")
+        reject_unknown_keys("NetConfig", data, (f.name for f in fields(cls)))
         return cls(**data)
 
     def to_dict(self) -> dict[str, Any]:

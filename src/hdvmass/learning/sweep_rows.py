@@ -17,7 +17,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from hdvmass.errors import ConfigError
+from hdvmass.errors import ConfigError, reject_unknown_keys
 
 __all__ = ["ROW_BLOCK_KEYS", "ROW_INFO_KEYS", "THESIS_BUS_EPOCHS", "apply_row", "scaled_drop_period"]
 
@@ -40,10 +40,7 @@ def scaled_drop_period(period_thesis_iterations: int, max_epochs: int, thesis_ep
 
 def apply_row(block: Mapping[str, Any], row: Mapping[str, Any], thesis_epochs: int = THESIS_BUS_EPOCHS) -> dict[str, Any]:
     """A copy of the vehicle block with the row's settings (and its scaled drop period) in place."""
-    known = set(ROW_BLOCK_KEYS) | set(ROW_INFO_KEYS) | {"lr_drop_period_epochs"}
-    unknown = sorted(set(row) - known)
-    if unknown:
-        raise ConfigError(f"sweep row {dict(row)}: unknown key(s) {unknown}; allowed keys are {sorted(known)}")
+    reject_unknown_keys(f"sweep row {dict(row)}", row, set(ROW_BLOCK_KEYS) | set(ROW_INFO_KEYS) | {"lr_drop_period_epochs"})
     out = dict(block)
     for key in ROW_BLOCK_KEYS:
         if key in row:

@@ -11,7 +11,7 @@ import math
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
-from hdvmass.errors import ConfigError
+from hdvmass.errors import ConfigError, reject_unknown_keys
 
 __all__ = ["GRAD_CLIP_MODES", "OPTIMISERS", "TrainConfig", "lr_at_epoch"]
 
@@ -107,10 +107,7 @@ class TrainConfig:
     def from_dict(cls, data: dict[str, Any]) -> TrainConfig:
         if not isinstance(data, dict):
             raise ConfigError(f"TrainConfig: expected a mapping, got {type(data).__name__}")
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise ConfigError(f"TrainConfig: unknown key(s) {unknown}; allowed keys are {sorted(known)}")
+        reject_unknown_keys("TrainConfig", data, (f.name for f in fields(cls)))
         return cls(**data)
 
     def to_dict(self) -> dict[str, Any]:

@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from hdvmass.errors import ConfigError, DataError, require_number
+from hdvmass.errors import ConfigError, DataError, reject_unknown_keys, require_number
 from hdvmass.physics.effects import Effects
 from hdvmass.physics.vehicle import VehicleParams
 from hdvmass.scenarios.catalogues import EstimatorSpec as CatalogueSpec
@@ -53,10 +53,7 @@ class CalibrationDesign:
 
     @classmethod
     def from_params(cls, raw: Mapping[str, Any]) -> CalibrationDesign:
-        unknown = sorted(set(raw) - set(cls.__dataclass_fields__))
-        if unknown:
-            raise ConfigError(f"train_estimator.calibration: unknown key(s) {unknown}, expected some of "
-                              f"{list(cls.__dataclass_fields__)}")
+        reject_unknown_keys("train_estimator.calibration", raw, cls.__dataclass_fields__)
         return cls(**raw)
 
 
