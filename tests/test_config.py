@@ -186,3 +186,32 @@ def test_every_profile_passes_every_stage_check(profile):
     from hdvmass.params_check import check_params
 
     check_params(compose_params([f"profile={profile}"]))
+
+
+def _misspelt_readers():
+    from hdvmass.io.preprocess import criteria_from_params
+    from hdvmass.learning.net_config import ESTIMATOR_NET, NetConfig
+    from hdvmass.learning.sweep_rows import apply_row
+    from hdvmass.learning.train_config import TrainConfig
+    from hdvmass.sensor.calibrate import CalibrationDesign
+
+    return [
+        ("NetConfig", lambda: NetConfig.from_dict({**ESTIMATOR_NET.to_dict(), "hiden_units": 8}), "hiden_units",
+         "hidden_units"),
+        ("TrainConfig", lambda: TrainConfig.from_dict({"max_epoch": 3}), "max_epoch", "max_epochs"),
+        ("train_estimator.calibration", lambda: CalibrationDesign.from_params({"n_log": 3}), "n_log", "n_logs"),
+        ("preprocess.criteria", lambda: criteria_from_params({"gearr": 8}), "gearr", "gear"),
+        ("sweep row", lambda: apply_row({"cell": "lstm"}, {"cels": 12}), "cels", "hidden_units"),
+    ]
+
+
+@pytest.mark.parametrize("index", range(5))
+def test_a_misspelt_key_is_refused_with_the_keys_allowed(index):
+    # a misspelt option must never fall back to its default without a word: one line naming it and the real keys
+    where, call, bad, real = _misspelt_readers()[index]
+    with pytest.raises(ConfigError) as exc:
+        call()
+    msg = str(exc.value)
+    assert msg.startswith(where) and f"unknown key(s) ['{bad}']" in msg, msg
+    allowed = msg.split("allowed keys are ", 1)[1]
+    assert f"'{real}'" in allowed and f"'{bad}'" not in allowed, msg
