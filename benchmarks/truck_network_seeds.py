@@ -9,6 +9,11 @@ and T6 means, the worst T1-T4 window and the run's torque gain error there.
 
     python benchmarks/truck_network_seeds.py [--seeds 1 2 3] [--networks N1 N2 N3]
         [--work build/truck_network_seeds] [--json benchmarks/results/truck_network_seeds.json]
+        [--set KEY=VALUE ...]
+
+``--set`` adds Hydra overrides to every job (a recipe to compare over seeds, say
+``train_estimator.truck.hidden_units=24``); give each its own ``--work`` folder. With ``--set`` the
+configured seed is a seed like any other: list it in ``--seeds`` to train it.
 
 About 5 minutes a seed for N1-N3 on 2 cores. A seed whose outputs are already in the work folder is not
 trained again (delete its folder to redo it). The configured seed's networks are ``dvc repro``'s
@@ -48,9 +53,10 @@ def worst_window(model: Path, prepared: Path) -> dict:
             "torque_gain_error_pct": float(w["gain"][sel][i] * 100.0)}
 
 
-def train_and_test(seed: int, networks: list[str], prepared: Path, work: Path) -> list[dict]:
+def train_and_test(seed: int, networks: list[str], prepared: Path, work: Path,
+                   extra: list[str] = ()) -> list[dict]:
     job = work / f"seed{seed}"
-    overrides = [f"train_estimator.seed={seed}", f"train_estimator.networks=[{','.join(networks)}]"]
+    overrides = [f"train_estimator.seed={seed}", f"train_estimator.networks=[{','.join(networks)}]", *extra]
     train_job(job, overrides, prepared, f"{', '.join(networks)} on seed {seed}")
     trained = json.loads((job / "train_estimator.json").read_text())["networks"]
     test = json.loads((job / "test.json").read_text())
@@ -76,6 +82,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--work", type=Path, default=ROOT / "build" / "truck_network_seeds")
     ap.add_argument("--json", type=Path, default=ROOT / "benchmarks" / "results" / "truck_network_seeds.json")
     ap.add_argument("--data", type=Path, default=ROOT / "data", help="folder with dvc repro's prepared/")
+    ap.add_argument("--set", dest="extra", nargs="+", default=[], metavar="KEY=VALUE",
+                    help="Hydra overrides for every job")
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
     configured = load_params(ROOT / "params.yaml")
@@ -83,7 +91,7 @@ def main(argv: list[str] | None = None) -> int:
     if not (prepared / "truck_test.parquet").is_file():
         raise SystemExit(f"{prepared}: no truck_test.parquet; run `dvc repro preprocess` first")
     args.work.mkdir(parents=True, exist_ok=True)
-    rows = [r for s in args.seeds for r in train_and_test(s, list(args.networks), prepared, args.work)]
+    rows = [r for s in args.seeds for r in train_and_test(s, list(args.networks), prepared, args.work, args.extra)]
     for r in rows:
         w, seg = r["worst_window"], r["segment_mean_abs_pct_err"]
         print(f"{r['network']} seed {r['seed']}: val {r['val_mape_pct']:.2f} %, T1-T4 mean "
@@ -93,7 +101,8 @@ def main(argv: list[str] | None = None) -> int:
               f"(gain error {w['torque_gain_error_pct']:+.2f} %)")
     args.json.parent.mkdir(parents=True, exist_ok=True)
     args.json.write_text(json.dumps({"configured_seed": configured["train_estimator"]["seed"],
-                                     "networks": list(args.networks), "rows": rows,
+                                     "networks": list(args.networks), "extra_overrides": args.extra,
+                                     "rows": rows,
                                      "wall_s_this_call": round(time.perf_counter() - t0, 1)}, indent=1) + "\n")
     return 0
 
