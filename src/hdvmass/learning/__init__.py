@@ -37,27 +37,4 @@ def __getattr__(name: str) -> Any:
     return value
 
 
-__all__ = [
-    "ESTIMATOR_NET",
-    "SUPERVISOR_NET",
-    "Checkpoint",
-    "EstimatorNet",
-    "History",
-    "MinMaxNormaliser",
-    "NetConfig",
-    "SupervisorNet",
-    "TrainConfig",
-    "TrainResult",
-    "build_net",
-    "evaluate",
-    "fit",
-    "load_checkpoint",
-    "lr_at_epoch",
-    "parameter_count_thesis",
-    "parameter_count_torch",
-    "predict",
-    "save_checkpoint",
-    "torch_extra_bias_count",
-    "train_estimator",
-    "train_supervisor",
-]
+__all__ = sorted(_SOURCES)
